@@ -18,6 +18,7 @@
 
 #include "accuracy.hpp"
 #include "build_time.hpp"
+#include "large_batch.hpp"
 #include "launch_cost.hpp"
 #include "memory.hpp"
 #include "options.hpp"
@@ -217,6 +218,7 @@ int run(int argc, char** argv) {
   meta["omp_wait_policy"] = std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "";
   meta["gomp_spincount"] = std::getenv("GOMP_SPINCOUNT") ? std::getenv("GOMP_SPINCOUNT") : "";
   meta["accuracy_available"] = AccuracyProbe::available();
+  meta["large_log2"] = options.large_log2;
 
   Roofline roof;
   std::unique_ptr<RooflineProbe> probe;
@@ -249,6 +251,7 @@ int run(int argc, char** argv) {
   if (options.launch) measure_launch_cost(engine, options, report);
 
   run_throughput(engine, options, variants, roof, probe.get(), accuracy, report);
+  measure_large_batch(engine, options, roof, report);
 
   if (options.roofline) {
     Roofline end = measure_roofline(*probe, options, report, "end");

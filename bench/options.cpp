@@ -94,8 +94,8 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
                                        " (default all; the compact half and oct32 "
                                        "layouts store float only)")
                         ->delimiter(',');
-  auto* o_rpi =
-      app.add_option("--rays-per-item", rpi, "1,4 (default both; --quick: 4)")->delimiter(',');
+  auto* o_rpi = app.add_option("--rays-per-item", rpi, "1,4,8,16 (default all; --quick: 8,16)")
+                    ->delimiter(',');
   auto* o_repeats =
       app.add_option("--repeats", o.repeats, "Timed samples per measurement (--quick: 5)")
           ->capture_default_str()
@@ -139,6 +139,12 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
                  "Most memory one phase of a size may hold (0: 60% of MemAvailable); phases that "
                  "do not fit are split by layout, then skipped")
       ->capture_default_str();
+  app.add_option("--large-log2", o.large_log2,
+                 "Also trace one batch of 2^k rays (27..30) from host arrays through "
+                 "Engine::trace, as the library splits it and in chunks of 2^26 rays, with the "
+                 "peak memory (heckbert stable float packed; T and status out). 0: not run")
+      ->capture_default_str()
+      ->check(CLI::IsMember({0, 27, 28, 29, 30}));
   app.add_flag("--huge-pages", o.huge_pages,
                "madvise(MADV_HUGEPAGE) on every host array (all competitors alike)");
   app.add_option("--json", o.json_path, "Write every record as JSON to FILE");
@@ -170,7 +176,8 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
     std::vector<std::string> every_layout;
     for (const LayoutSpec& l : layout_table()) every_layout.emplace_back(l.name);
     pick(o_layouts, layouts, {"packed", "planar"}, every_layout);
-    if (o_rpi->count() == 0) rpi = o.quick ? std::vector<int>{4} : std::vector<int>{1, 4};
+    if (o_rpi->count() == 0)
+      rpi = o.quick ? std::vector<int>{8, 16} : std::vector<int>{1, 4, 8, 16};
     if (o_repeats->count() == 0 && o.quick) o.repeats = 5;
 
     for (const std::string& s : sizes) {
@@ -195,7 +202,8 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
       }
     }
     for (int r : rpi) {
-      if (r != 1 && r != 4) throw CLI::ValidationError("--rays-per-item", "must be 1 or 4");
+      if (r != 1 && r != 4 && r != 8 && r != 16)
+        throw CLI::ValidationError("--rays-per-item", "must be 1, 4, 8 or 16");
       if (std::find(o.rays_per_item.begin(), o.rays_per_item.end(), r) == o.rays_per_item.end())
         o.rays_per_item.push_back(r);
     }

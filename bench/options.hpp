@@ -52,6 +52,7 @@ struct Options {
   double memory_budget_gib = 0;                ///< 0: 60 % of MemAvailable.
   bool huge_pages = false;
   int accuracy_log2 = 14;
+  int large_log2 = 0;  ///< 27..30: also one batch of 2^large_log2 rays in chunks (0: none).
 
   std::string json_path, csv_path;
   std::string command_line;

@@ -13,7 +13,8 @@
 //   REFRACT_LAYOUT         0 packed xyz (n,3) | 1 xyzw (n,4), w ignored in, 0 out |
 //                          2 planar x[], y[], z[] (SoA), plane_stride apart |
 //                          3 packed half (n,3) | 4 octahedral unit vectors in one uint (n,)
-//   REFRACT_RAYS_PER_ITEM  1, or 4 (an in-register transpose feeds the 4-lane formulas)
+//   REFRACT_RAYS_PER_ITEM  1, or 4, 8, 16 consecutive rays in the SIMD lanes of one work-item
+//                          (interleaved layouts go through an in-register transpose)
 //   REFRACT_INDICES        0 eta1/eta2 arguments | 1 per-interface constants | 2 per-ray
 //                          dispersion formula | 3 per-ray dispersion table (see ray_indices)
 //   REFRACT_PER_RAY_INTERFACE  rays carry an index into the interface table
@@ -138,6 +139,132 @@ inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stri
   STORE4(((real4)(v.z.s2, v.x.s3, v.y.s3, v.z.s3)), 2, q);
 #endif
 }
+
+// ---- Loads and stores of 8 or 16 consecutive rays (lane sets 8 and 16) ----
+// Planar and octahedral rays load straight into lanes; interleaved layouts load 3 (4 for xyzw)
+// wide vectors and shuffle them into lanes. On PoCL (AVX-512) 8 lanes are the fastest for the
+// interleaved layouts, 16 for the others (docs/benchmark.md, "Rays per work-item").
+#if REFRACT_RAYS_PER_ITEM == 8 || REFRACT_RAYS_PER_ITEM == 16
+#define WIDE REFRACT_RAYS_PER_ITEM
+#define real_w REFRACT_PASTE(real, WIDE)
+#define vec3_w REFRACT_PASTE(vec3_x, WIDE)
+#define make_vec3_w REFRACT_PASTE(make_vec3_x, WIDE)
+#define VLOADW REFRACT_PASTE(vload, WIDE)
+#define VSTOREW REFRACT_PASTE(vstore, WIDE)
+#define convert_real_w REFRACT_PASTE(convert_real, WIDE)
+#define convert_store_w REFRACT_PASTE(convert_store, WIDE)
+#define convert_float_w REFRACT_PASTE(convert_float, WIDE)
+#define convert_uchar_w REFRACT_PASTE(convert_uchar, WIDE)
+
+// Lanes of the concatenation a|b, as many as listed (Clang's builtin; constant lanes only).
+#define SHUFFLE(a, b, ...) __builtin_shufflevector(a, b, __VA_ARGS__)
+#if REFRACT_LAYOUT == REFRACT_LAYOUT_HALF
+#define LOAD8(i, q) convert_real8(vload_half8(i, q))
+#define STORE8(v, i, q) vstore_half8_rte(convert_float8(v), i, q)
+#define LOADW(i, q) convert_real_w(REFRACT_PASTE(vload_half, WIDE)(i, q))
+#define STOREW(v, i, q) \
+  REFRACT_PASTE(REFRACT_PASTE(vstore_half, WIDE), _rte)(convert_float_w(v), i, q)
+#else
+#define LOAD8(i, q) convert_real8(vload8(i, q))
+#define STORE8(v, i, q) vstore8(convert_store8(v), i, q)
+#define LOADW(i, q) convert_real_w(VLOADW(i, q))
+#define STOREW(v, i, q) VSTOREW(convert_store_w(v), i, q)
+#endif
+
+// Interleaved rays: the wide loads hold x0 y0 z0 x1 y1 z1 ... (w = 0 padding for xyzw); the
+// swizzles below pick each component's lanes, and the stores put them back.
+inline vec3_w load_rays_w(__global const vec_store_t* p, ulong first, ulong plane_stride) {
+#if REFRACT_LAYOUT == REFRACT_LAYOUT_PLANAR
+  return make_vec3_w(LOADW(0, p + first), LOADW(0, p + plane_stride + first),
+                     LOADW(0, p + 2 * plane_stride + first));
+#elif REFRACT_LAYOUT == REFRACT_LAYOUT_OCT32
+  return REFRACT_PASTE(oct32_decode_x, WIDE)(VLOADW(0, p + first));
+#elif REFRACT_LAYOUT == REFRACT_LAYOUT_XYZW
+  __global const vec_store_t* q = p + 4 * first;
+  real_w a = LOADW(0, q), b = LOADW(1, q), c = LOADW(2, q), d = LOADW(3, q);
+#if WIDE == 8
+  // Component m of rays 0-1 (a), 2-3 (b), 4-5 (c), 6-7 (d).
+#define XYZW_PICK(m)                                                                 \
+  SHUFFLE(SHUFFLE(a, b, m, m + 4, m + 8, m + 12), SHUFFLE(c, d, m, m + 4, m + 8, m + 12), 0, 1, \
+          2, 3, 4, 5, 6, 7)
+  return make_vec3_w(XYZW_PICK(0), XYZW_PICK(1), XYZW_PICK(2));
+#undef XYZW_PICK
+#else
+  return make_vec3_w((real16)(a.s048c, b.s048c, c.s048c, d.s048c),
+                     (real16)(a.s159d, b.s159d, c.s159d, d.s159d),
+                     (real16)(a.s26ae, b.s26ae, c.s26ae, d.s26ae));
+#endif
+#else
+  __global const vec_store_t* q = p + 3 * first;
+  // Two-source shuffles with constant lanes (each one vpermt2ps on AVX-512): component swizzles
+  // joined into a vector literal compiled to several times more permutes. 16 lanes take two
+  // groups of 8 rays.
+  real8 x[WIDE / 8], y[WIDE / 8], z[WIDE / 8];
+  for (int g = 0; g < WIDE / 8; ++g) {
+    real8 a = LOAD8(3 * g, q), b = LOAD8(3 * g + 1, q), c = LOAD8(3 * g + 2, q);
+    x[g] = SHUFFLE(SHUFFLE(a, b, 0, 3, 6, 9, 12, 15, 0, 0), c, 0, 1, 2, 3, 4, 5, 10, 13);
+    y[g] = SHUFFLE(SHUFFLE(a, b, 1, 4, 7, 10, 13, 0, 0, 0), c, 0, 1, 2, 3, 4, 8, 11, 14);
+    z[g] = SHUFFLE(SHUFFLE(a, b, 2, 5, 8, 11, 14, 0, 0, 0), c, 0, 1, 2, 3, 4, 9, 12, 15);
+  }
+#if WIDE == 8
+  return make_vec3_w(x[0], y[0], z[0]);
+#else
+  return make_vec3_w((real16)(x[0], x[1]), (real16)(y[0], y[1]), (real16)(z[0], z[1]));
+#endif
+#endif
+}
+
+inline void store_rays_w(__global vec_store_t* p, ulong first, ulong plane_stride, vec3_w v) {
+#if REFRACT_LAYOUT == REFRACT_LAYOUT_PLANAR
+  STOREW(v.x, 0, p + first);
+  STOREW(v.y, 0, p + plane_stride + first);
+  STOREW(v.z, 0, p + 2 * plane_stride + first);
+#elif REFRACT_LAYOUT == REFRACT_LAYOUT_OCT32
+  VSTOREW(REFRACT_PASTE(oct32_encode_x, WIDE)(v), 0, p + first);
+#elif REFRACT_LAYOUT == REFRACT_LAYOUT_XYZW
+  __global vec_store_t* q = p + 4 * first;
+#if WIDE == 8
+  // xy = x0 y0 x1 y1 ..., z0 = z0 0 z1 0 ...: then two rays (8 values) at a time.
+  real8 zero = (real8)(0);
+  real8 xy_lo = SHUFFLE(v.x, v.y, 0, 8, 1, 9, 2, 10, 3, 11);
+  real8 xy_hi = SHUFFLE(v.x, v.y, 4, 12, 5, 13, 6, 14, 7, 15);
+  real8 z0_lo = SHUFFLE(v.z, zero, 0, 8, 1, 8, 2, 8, 3, 8);
+  real8 z0_hi = SHUFFLE(v.z, zero, 4, 8, 5, 8, 6, 8, 7, 8);
+  STOREW(SHUFFLE(xy_lo, z0_lo, 0, 1, 8, 9, 2, 3, 10, 11), 0, q);
+  STOREW(SHUFFLE(xy_lo, z0_lo, 4, 5, 12, 13, 6, 7, 14, 15), 1, q);
+  STOREW(SHUFFLE(xy_hi, z0_hi, 0, 1, 8, 9, 2, 3, 10, 11), 2, q);
+  STOREW(SHUFFLE(xy_hi, z0_hi, 4, 5, 12, 13, 6, 7, 14, 15), 3, q);
+#else
+  STOREW(((real16)(v.x.s0, v.y.s0, v.z.s0, 0, v.x.s1, v.y.s1, v.z.s1, 0, v.x.s2, v.y.s2, v.z.s2,
+                   0, v.x.s3, v.y.s3, v.z.s3, 0)),
+         0, q);
+  STOREW(((real16)(v.x.s4, v.y.s4, v.z.s4, 0, v.x.s5, v.y.s5, v.z.s5, 0, v.x.s6, v.y.s6, v.z.s6,
+                   0, v.x.s7, v.y.s7, v.z.s7, 0)),
+         1, q);
+  STOREW(((real16)(v.x.s8, v.y.s8, v.z.s8, 0, v.x.s9, v.y.s9, v.z.s9, 0, v.x.sa, v.y.sa, v.z.sa,
+                   0, v.x.sb, v.y.sb, v.z.sb, 0)),
+         2, q);
+  STOREW(((real16)(v.x.sc, v.y.sc, v.z.sc, 0, v.x.sd, v.y.sd, v.z.sd, 0, v.x.se, v.y.se, v.z.se,
+                   0, v.x.sf, v.y.sf, v.z.sf, 0)),
+         3, q);
+#endif
+#else
+  __global vec_store_t* q = p + 3 * first;
+  for (int g = 0; g < WIDE / 8; ++g) {
+#if WIDE == 8
+    real8 x = v.x, y = v.y, z = v.z;
+#else
+    real8 x = g == 0 ? v.x.lo : v.x.hi, y = g == 0 ? v.y.lo : v.y.hi, z = g == 0 ? v.z.lo : v.z.hi;
+#endif
+    STORE8(SHUFFLE(SHUFFLE(x, y, 0, 8, 0, 1, 9, 0, 2, 10), z, 0, 1, 8, 3, 4, 9, 6, 7), 3 * g, q);
+    STORE8(SHUFFLE(SHUFFLE(x, y, 0, 3, 11, 0, 4, 12, 0, 5), z, 10, 1, 2, 11, 4, 5, 12, 7),
+           3 * g + 1, q);
+    STORE8(SHUFFLE(SHUFFLE(x, y, 13, 0, 6, 14, 0, 7, 15, 0), z, 0, 13, 2, 3, 14, 5, 6, 15),
+           3 * g + 2, q);
+  }
+#endif
+}
+#endif
 
 // ---- The indices a ray sees ----
 // The interface table starts with a header: lo_nm, hi_nm (the scene's wavelength range),
@@ -278,6 +405,41 @@ inline void store_x4(REFRACT_OUTPUT_PARAMS, ulong first, ulong plane_stride, ray
 #endif
 }
 
+#if REFRACT_RAYS_PER_ITEM == 8 || REFRACT_RAYS_PER_ITEM == 16
+#if REFRACT_LAYOUT == REFRACT_LAYOUT_HALF || REFRACT_LAYOUT == REFRACT_LAYOUT_OCT32
+#define convert_scalar_w(x) convert_float_w(x)
+#else
+#define convert_scalar_w(x) convert_store_w(x)
+#endif
+inline void store_w(REFRACT_OUTPUT_PARAMS, ulong first, ulong plane_stride,
+                    REFRACT_PASTE(ray_result_x, WIDE) o) {
+#ifdef REFRACT_WRITE_TRANSMITTED
+  store_rays_w(transmitted, first, plane_stride, o.transmitted);
+#endif
+#ifdef REFRACT_WRITE_REFLECTED
+  store_rays_w(reflected, first, plane_stride, o.reflected);
+#endif
+#ifdef REFRACT_WRITE_STATUS
+  VSTOREW(convert_uchar_w(o.status), 0, status + first);
+#endif
+#ifdef REFRACT_WRITE_REFLECTANCE
+  VSTOREW(convert_scalar_w(o.reflectance), 0, reflectance + first);
+#endif
+#ifdef REFRACT_WRITE_REFLECTANCE_S
+  VSTOREW(convert_scalar_w(o.reflectance_s), 0, reflectance_s + first);
+#endif
+#ifdef REFRACT_WRITE_REFLECTANCE_P
+  VSTOREW(convert_scalar_w(o.reflectance_p), 0, reflectance_p + first);
+#endif
+#ifdef REFRACT_WRITE_ETA
+  VSTOREW(convert_scalar_w(o.eta), 0, eta_out + first);
+#endif
+#ifdef REFRACT_WRITE_COS_THETA_T
+  VSTOREW(convert_scalar_w(o.cos_theta_t), 0, cos_theta_t + first);
+#endif
+}
+#endif
+
 #define REFRACT_INPUT_PARAMS                                                         \
   __global const vec_store_t *incident, __global const vec_store_t *normal,         \
       __global const scalar_t *wavelength, __global const int *interface_index,     \
@@ -328,26 +490,37 @@ __kernel void refract_batch(__global const vec_store_t* incident, ulong incident
   ulong k = get_global_id(0);
   if (k < count) trace_one_x1(REFRACT_INPUT_ARGS, REFRACT_OUTPUT_ARGS, k);
 #else
-  ulong first = 4 * (ulong)get_global_id(0);
-  if (first + 4 <= count) {
-    real4 e1 = (real4)(eta1), e2 = (real4)(eta2);
-    mask4 bad = (mask4)(0);
+  // REFRACT_RAYS_PER_ITEM consecutive rays per work-item, one per SIMD lane.
+#define PER_ITEM REFRACT_RAYS_PER_ITEM
+#define real_p REFRACT_PASTE(real, PER_ITEM)
+#define mask_p REFRACT_PASTE(mask, PER_ITEM)
+  ulong first = PER_ITEM * (ulong)get_global_id(0);
+  if (first + PER_ITEM <= count) {
+    real_p e1 = (real_p)(eta1), e2 = (real_p)(eta2);
+    mask_p bad = (mask_p)(0);
 #if REFRACT_INDICES != 0
     // Per-ray indices are looked up one ray at a time (a gather), then joined into lanes.
-    real a1[4], a2[4];
-    int b[4];
-    for (int j = 0; j < 4; ++j)
+    real a1[PER_ITEM], a2[PER_ITEM];
+    int b[PER_ITEM];
+    for (int j = 0; j < PER_ITEM; ++j)
       b[j] = ray_indices(first + j, interface_index, wavelength, interfaces, interface_count, eta1,
-                         eta2, &a1[j], &a2[j]);
-    e1 = (real4)(a1[0], a1[1], a1[2], a1[3]);
-    e2 = (real4)(a2[0], a2[1], a2[2], a2[3]);
-    bad = int_mask4((int4)(b[0], b[1], b[2], b[3]) != (int4)(0));
+                         eta2, &a1[j], &a2[j]) != 0 ? -1 : 0;
+    e1 = REFRACT_PASTE(vload, PER_ITEM)(0, a1);
+    e2 = REFRACT_PASTE(vload, PER_ITEM)(0, a2);
+    bad = REFRACT_PASTE(int_mask, PER_ITEM)(REFRACT_PASTE(vload, PER_ITEM)(0, b));
 #endif
+#if PER_ITEM == 4
     ray_result_x4 o = trace_rays_x4(load_rays_x4(incident, first, plane_stride),
                                     load_rays_x4(normal, first, plane_stride), e1, e2, bad);
     store_x4(REFRACT_OUTPUT_ARGS, first, plane_stride, o);
+#else
+    REFRACT_PASTE(ray_result_x, PER_ITEM) o = REFRACT_PASTE(trace_rays_x, PER_ITEM)(
+        load_rays_w(incident, first, plane_stride), load_rays_w(normal, first, plane_stride), e1,
+        e2, bad);
+    store_w(REFRACT_OUTPUT_ARGS, first, plane_stride, o);
+#endif
   } else {
-    // The last work-item takes the 1 to 3 rays left over, one at a time.
+    // The last work-item takes the rays left over, one at a time.
     for (ulong k = first; k < count; ++k)
       trace_one_x1(REFRACT_INPUT_ARGS, REFRACT_OUTPUT_ARGS, k);
   }

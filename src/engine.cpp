@@ -49,6 +49,59 @@ std::size_t bytes_per_vector(Layout l, Precision p) {
   }
 }
 
+namespace {
+bool valid_rays_per_item(int n) {
+  return n == 1 || n == 4 || n == 8 || n == 16;
+}
+}  // namespace
+
+void KernelConfig::check() const {
+  auto in_range = [](auto value, auto last, const char* field) {
+    const int v = static_cast<int>(value);
+    if (v < 0 || v > static_cast<int>(last))
+      throw ArgumentError(std::string("KernelConfig::") + field + " is " + std::to_string(v) +
+                          ", not one of its enumerators");
+  };
+  in_range(method, Method::other, "method");
+  in_range(form, Form::stable, "form");
+  in_range(precision, Precision::float64, "precision");
+  in_range(layout, Layout::oct32, "layout");
+  in_range(tir_policy, TirPolicy::reflect, "tir_policy");
+  in_range(fresnel, FresnelModel::exact, "fresnel");
+  in_range(indices, IndexSource::table, "indices");
+  if (!valid_rays_per_item(rays_per_item))
+    throw ArgumentError("KernelConfig::rays_per_item is " + std::to_string(rays_per_item) +
+                        "; it must be 1, 4, 8 or 16");
+  if (!outputs.any()) throw ArgumentError("KernelConfig::outputs selects no output");
+  if ((layout == Layout::half || layout == Layout::oct32) && stores_double(precision))
+    throw ArgumentError("KernelConfig: the " + std::string(to_string(layout)) +
+                        " layout stores float; precision double stores double");
+  if (per_ray_interface && indices == IndexSource::arguments)
+    throw ArgumentError(
+        "KernelConfig::per_ray_interface needs indices from an interface or dispersion table, "
+        "not IndexSource::arguments");
+}
+
+std::uint64_t KernelConfig::key() const {
+  // Bit fields wide enough for every enumerator (check() keeps values in range).
+  std::uint64_t k = 0;
+  auto put = [&k](std::uint64_t value, int bits) { k = (k << bits) | value; };
+  put(static_cast<std::uint64_t>(method), 2);
+  put(static_cast<std::uint64_t>(form), 1);
+  put(static_cast<std::uint64_t>(precision), 3);
+  put(static_cast<std::uint64_t>(layout), 3);
+  put(static_cast<std::uint64_t>(rays_per_item), 5);
+  for (bool b : {outputs.transmitted, outputs.reflected, outputs.status, outputs.reflectance,
+                 outputs.reflectance_s, outputs.reflectance_p, outputs.eta, outputs.cos_theta_t})
+    put(b ? 1 : 0, 1);
+  put(tir_handling ? 1 : 0, 1);
+  put(static_cast<std::uint64_t>(tir_policy), 2);
+  put(static_cast<std::uint64_t>(fresnel), 2);
+  put(static_cast<std::uint64_t>(indices), 2);
+  put(per_ray_interface ? 1 : 0, 1);
+  return k;
+}
+
 std::string KernelConfig::build_options() const {
   std::string o = "-cl-std=CL1.2";
   o += " -DREFRACT_METHOD_NAME=refract_" + std::string(to_string(method)) + "_" +
@@ -92,6 +145,25 @@ std::string KernelConfig::build_options() const {
 }
 
 namespace {
+
+/// Rays per work-item when the caller leaves it to the library. On CPUs (PoCL leaves one-ray
+/// kernels scalar) the fastest lane count per layout, measured side by side at 2^20 and 2^24 rays
+/// (docs/benchmark.md, "Rays per work-item"): 16 lanes (one AVX-512 register) where rays load
+/// straight into lanes, 8 where an interleaved layout is transposed (the 16-lane transposes
+/// compiled to slower code). Other devices: 4, not measured (no GPU was available).
+int automatic_rays_per_item(const DeviceInfo& device, Layout layout) {
+  if (!device.is_cpu) return 4;
+  switch (layout) {
+    case Layout::planar:
+    case Layout::oct32:
+      return 16;
+    case Layout::packed:
+    case Layout::xyzw:
+    case Layout::half:
+      return 8;
+  }
+  return 4;
+}
 
 DeviceInfo info_for(const cl::Device& device) {
   // Find the device in list_devices()'s order so indices mean the same everywhere.
@@ -157,33 +229,33 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   c.precision = options.precision;
   c.layout = layout;
   c.outputs = outputs;
-  if (options.rays_per_item != 0 && options.rays_per_item != 1 && options.rays_per_item != 4)
+  if (options.rays_per_item != 0 && !valid_rays_per_item(options.rays_per_item))
     throw ArgumentError("TraceOptions::rays_per_item is " + std::to_string(options.rays_per_item) +
-                        "; it must be 0 (automatic), 1 or 4");
-  // Four rays per work-item: an in-register transpose for interleaved layouts, SIMD inside the
-  // work-item for all; measured 2.5-3.9x faster than one ray per work-item for every layout on
-  // PoCL (docs/benchmark.md).
-  c.rays_per_item = options.rays_per_item != 0 ? options.rays_per_item : 4;
+                        "; it must be 0 (automatic), 1, 4, 8 or 16");
+  c.rays_per_item = options.rays_per_item != 0 ? options.rays_per_item
+                                               : automatic_rays_per_item(impl_->info, layout);
   return c;
 }
 
 Engine::Impl::CachedProgram& Engine::Impl::get_program(const KernelConfig& config) {
-  const std::string options = config.build_options();
+  config.check();
+  const std::uint64_t key = config.key();
   std::unique_lock lock(mutex);
   for (;;) {
-    if (auto it = programs.find(options); it != programs.end()) {
+    if (auto it = programs.find(key); it != programs.end()) {
       ++stats.cache_hits;
       return it->second;
     }
-    if (!building[options]) break;
+    if (!building[key]) break;
     built.wait(lock);  // another thread is building this configuration: use its result
   }
-  building[options] = true;
+  building[key] = true;
   lock.unlock();
+  const std::string options = config.build_options();
 
   if (needs_fp64(config.precision) && !info.fp64) {
     std::lock_guard relock(mutex);
-    building.erase(options);
+    building.erase(key);
     built.notify_all();
     throw UnsupportedError("precision '" + std::string(to_string(config.precision)) +
                            "' needs double-precision arithmetic (cl_khr_fp64), which " +
@@ -193,7 +265,7 @@ Engine::Impl::CachedProgram& Engine::Impl::get_program(const KernelConfig& confi
   }
   if (config.precision == Precision::float_correct && !info.correctly_rounded_sqrt) {
     std::lock_guard relock(mutex);
-    building.erase(options);
+    building.erase(key);
     built.notify_all();
     throw UnsupportedError(
         "precision 'float-correct' needs CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT, "
@@ -221,35 +293,37 @@ Engine::Impl::CachedProgram& Engine::Impl::get_program(const KernelConfig& confi
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   } catch (...) {
     std::lock_guard relock(mutex);
-    building.erase(options);
+    building.erase(key);
     built.notify_all();
     throw;
   }
   std::lock_guard relock(mutex);
-  building.erase(options);
+  building.erase(key);
   ++stats.programs_built;
   stats.build_seconds += seconds;
-  auto& entry = programs[options];
+  auto& entry = programs[key];
   entry.program = program;
   built.notify_all();
   return entry;
 }
 
-cl::Kernel Engine::Impl::acquire_kernel(CachedProgram& p) {
+Engine::Impl::PooledKernel Engine::Impl::acquire_kernel(CachedProgram& p) {
   {
     std::lock_guard lock(mutex);
     if (!p.idle_kernels.empty()) {
-      cl::Kernel k = std::move(p.idle_kernels.back());
+      PooledKernel k = std::move(p.idle_kernels.back());
       p.idle_kernels.pop_back();
       return k;
     }
   }
-  return cl_checked("creating kernel refract_batch",
-                    [&] { return cl::Kernel(p.program, "refract_batch"); });
+  PooledKernel k;
+  k.kernel = cl_checked("creating kernel refract_batch",
+                        [&] { return cl::Kernel(p.program, "refract_batch"); });
+  return k;
 }
 
-void Engine::Impl::release_kernel(CachedProgram& p, cl::Kernel kernel) {
-  if (kernel() == nullptr) return;
+void Engine::Impl::release_kernel(CachedProgram& p, PooledKernel kernel) {
+  if (kernel.kernel() == nullptr) return;
   std::lock_guard lock(mutex);
   p.idle_kernels.push_back(std::move(kernel));
 }

@@ -2,12 +2,16 @@
 // (the launcher of kernels/trace.cl).
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -34,14 +38,42 @@ struct Engine::Impl {
   cl::Device device;
   cl::CommandQueue queue;
 
+  /// A kernel object with the argument values last set on it: a launch sets only the arguments
+  /// that changed (clSetKernelArg is most of the library's per-call cost on PoCL). Arguments
+  /// keep their values between launches (OpenCL 1.2, 5.9.2), so skipping an equal one is exact.
+  struct PooledKernel {
+    static constexpr cl_uint kMaxArgs = 32;
+    cl::Kernel kernel;
+    std::array<std::uint64_t, kMaxArgs> value{};  // bit pattern (cl_mem handle for buffers)
+    std::uint32_t known = 0;                      // bit a: value[a] is what the kernel holds
+
+    /// kernel.setArg(index, v) unless the kernel already holds v.
+    template <class T>
+    void set(cl_uint index, const T& v) {
+      std::uint64_t bits = 0;
+      if constexpr (std::is_same_v<T, cl::Buffer>) {
+        bits = reinterpret_cast<std::uintptr_t>(v());
+      } else {
+        static_assert(std::is_trivially_copyable_v<T> && sizeof(T) <= sizeof(bits));
+        std::memcpy(&bits, &v, sizeof(T));
+      }
+      const std::uint32_t bit = std::uint32_t{1} << index;
+      if ((known & bit) != 0 && value[index] == bits) return;
+      known &= ~bit;  // unknown if setArg throws
+      kernel.setArg(index, v);
+      value[index] = bits;
+      known |= bit;
+    }
+  };
   struct CachedProgram {
     cl::Program program;
-    std::vector<cl::Kernel> idle_kernels;  // kernels not in use by any thread
+    std::vector<PooledKernel> idle_kernels;  // kernels not in use by any thread
   };
   mutable std::mutex mutex;  // guards programs, stats and each CachedProgram's idle_kernels
   std::condition_variable built;
-  std::map<std::string, CachedProgram> programs;  // key: build options (the source is fixed)
-  std::map<std::string, bool> building;           // configurations being built by some thread
+  // Keyed by KernelConfig::key() (the source is fixed): no options string per call.
+  std::map<std::uint64_t, CachedProgram> programs;
+  std::map<std::uint64_t, bool> building;  // configurations being built by some thread
   BuildStats stats;
   // Settable while other threads trace (tests and tools lower them).
   std::atomic<std::size_t> max_rays_override{0};
@@ -58,8 +90,8 @@ struct Engine::Impl {
   CachedProgram& get_program(const KernelConfig& config);
   /// A kernel object of `program` for this thread's exclusive use; give it back with
   /// release_kernel.
-  cl::Kernel acquire_kernel(CachedProgram& program);
-  void release_kernel(CachedProgram& program, cl::Kernel kernel);
+  PooledKernel acquire_kernel(CachedProgram& program);
+  void release_kernel(CachedProgram& program, PooledKernel kernel);
 };
 
 /// Every host-side array of one trace (packed xyz vectors, per-ray scalars); empty = not given.
@@ -87,12 +119,12 @@ class KernelLease {
   ~KernelLease() { impl_.release_kernel(program_, std::move(kernel_)); }
   KernelLease(const KernelLease&) = delete;
   KernelLease& operator=(const KernelLease&) = delete;
-  cl::Kernel& get() { return kernel_; }
+  Engine::Impl::PooledKernel& get() { return kernel_; }
 
  private:
   Engine::Impl& impl_;
   Engine::Impl::CachedProgram& program_;  // map entries never move or go away
-  cl::Kernel kernel_;
+  Engine::Impl::PooledKernel kernel_;
 };
 
 }  // namespace refract

@@ -63,11 +63,16 @@ std::vector<std::string> embedded_kernel_files() {
 }
 
 std::string device_functions_source() {
-  return with_line_marker("refract_types.h") + lane_set(1, false) + lane_set(4, false);
+  return with_line_marker("refract_types.h") + lane_set(1, false) + lane_set(4, false) +
+         lane_set(8, false) + lane_set(16, false);
 }
 
 std::string batch_program_source() {
+  // Lane sets 1 (the tail) and 4 (the transpose of interleaved layouts) always; 8 or 16 only in
+  // the builds that use them, so that other builds do not parse them.
   return with_line_marker("refract_types.h") + lane_set(1, true) + lane_set(4, true) +
+         "#if REFRACT_RAYS_PER_ITEM == 8\n" + lane_set(8, true) +
+         "#elif REFRACT_RAYS_PER_ITEM == 16\n" + lane_set(16, true) + "#endif\n" +
          with_line_marker("trace.cl");
 }
 

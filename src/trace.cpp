@@ -64,27 +64,27 @@ void poison(const HostBatch<Real>& h) {
   std::fill(h.status.begin(), h.status.end(), std::uint8_t{255});
 }
 
-void set_kernel_args(cl::Kernel& k, const DeviceBatch& b, const EffectInputs& fx, double eta1,
-                     double eta2, Precision precision) {
+void set_kernel_args(Engine::Impl::PooledKernel& k, const DeviceBatch& b, const EffectInputs& fx,
+                     double eta1, double eta2, Precision precision) {
   cl_uint a = 0;
   auto view_arg = [&](const BufferView& v) {
-    k.setArg(a++, v.buffer);
-    k.setArg(a++, static_cast<cl_ulong>(v.offset));
+    k.set(a++, v.buffer);
+    k.set(a++, static_cast<cl_ulong>(v.offset));
   };
   for (const BufferView* v : {&b.incident, &b.normal, &b.transmitted, &b.reflected, &b.status,
                               &b.reflectance, &b.reflectance_s, &b.reflectance_p, &b.eta,
                               &b.cos_theta_t, &fx.wavelength, &fx.interface_index})
     view_arg(*v);
-  k.setArg(a++, fx.interfaces);
-  k.setArg(a++, static_cast<cl_uint>(fx.interface_count));
-  k.setArg(a++, static_cast<cl_ulong>(b.count));
-  k.setArg(a++, static_cast<cl_ulong>(b.plane_stride != 0 ? b.plane_stride : b.count));
+  k.set(a++, fx.interfaces);
+  k.set(a++, static_cast<cl_uint>(fx.interface_count));
+  k.set(a++, static_cast<cl_ulong>(b.count));
+  k.set(a++, static_cast<cl_ulong>(b.plane_stride != 0 ? b.plane_stride : b.count));
   if (needs_fp64(precision)) {
-    k.setArg(a++, static_cast<cl_double>(eta1));
-    k.setArg(a++, static_cast<cl_double>(eta2));
+    k.set(a++, static_cast<cl_double>(eta1));
+    k.set(a++, static_cast<cl_double>(eta2));
   } else {
-    k.setArg(a++, static_cast<cl_float>(eta1));
-    k.setArg(a++, static_cast<cl_float>(eta2));
+    k.set(a++, static_cast<cl_float>(eta1));
+    k.set(a++, static_cast<cl_float>(eta2));
   }
 }
 
@@ -217,7 +217,7 @@ cl::Event Engine::enqueue_trace_on(const cl::CommandQueue& queue, const DeviceBa
   const std::size_t per_item = static_cast<std::size_t>(config.rays_per_item);
   try {
     set_kernel_args(lease.get(), b, fx, eta1, eta2, options.precision);
-    queue.enqueueNDRangeKernel(lease.get(), cl::NullRange,
+    queue.enqueueNDRangeKernel(lease.get().kernel, cl::NullRange,
                                cl::NDRange((b.count + per_item - 1) / per_item), cl::NullRange,
                                &wait_for, &event);
   } catch (const cl::Error& e) {

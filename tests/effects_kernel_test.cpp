@@ -255,7 +255,7 @@ TEST(Specialised, BitIdenticalToEverythingOn) {
     EXPECT_EQ(part2.r, everything.r);
     EXPECT_EQ(part2.reflectance, everything.reflectance);
     EXPECT_EQ(part2.cos_t, everything.cos_t);
-    for (int per_item : {1, 4}) {
+    for (int per_item : {1, 4, 8, 16}) {
       FxRun shape = full;
       shape.options.rays_per_item = per_item;
       All s = run_fx(i, n, 1.0, 1.5, shape);

@@ -136,13 +136,13 @@ TEST_P(KernelVsReference, RandomRaysEveryLayoutAndLaunchShape) {
   Engine& engine = shared_engine();
   if (needs_fp64(precision) && !engine.device().fp64) GTEST_SKIP() << "no fp64 on this device";
   const std::uint64_t seed = test_seed(20261213);
-  // 1027 rays: not a multiple of 4, so the 4-rays-per-item kernels run their tail path too.
+  // 1027 rays: not a multiple of 4, 8 or 16, so the wide kernels run their tail path too.
   Rays rays = random_rays(1027, seed, precision, /*leaving_too=*/true);
   for (auto [eta1, eta2] :
        {std::pair{1.0, 1.5}, std::pair{1.5, 1.0}, std::pair{1.0, 2.417}, std::pair{1.333, 1.5}}) {
     for (Path path : {Path::host_arrays, Path::device_buffers})
       for (Layout layout : {Layout::packed, Layout::xyzw, Layout::planar})
-        for (int per_item : {1, 4}) {
+        for (int per_item : {1, 4, 8, 16}) {
           if (path == Path::host_arrays && layout != Layout::packed) continue;
           RunSpec spec;
           spec.options = {method, form, precision, per_item};
@@ -517,7 +517,7 @@ TEST(CompactLayouts, HalfAndOct32AgreeWithTheReference) {
     in_n.insert(in_n.end(), {float(nrm.x), float(nrm.y), float(nrm.z)});
   }
   for (Layout layout : {Layout::half, Layout::oct32})
-    for (int per_item : {1, 4})
+    for (int per_item : {1, 4, 8, 16})
       for (Precision p : {Precision::float32, Precision::mixed}) {
         SCOPED_TRACE(testing::Message()
                      << to_string(layout) << " rays/item " << per_item << " " << to_string(p));

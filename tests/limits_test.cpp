@@ -73,11 +73,11 @@ TEST(Limits, EmptyDeviceBatchCompletesAndWritesNothing) {
 // ---- Chunks ----
 
 TEST(Limits, ChunkBoundariesAreInvisibleBitForBit) {
-  // 1031 rays: not a multiple of 4, so four-ray work-items meet a ragged end in every chunk
-  // whose size is not a multiple of 4 either.
+  // 1031 rays: not a multiple of 4, 8 or 16, so wide work-items meet a ragged end in every
+  // chunk whose size is not a multiple of their width either.
   const Rays rays = mixed_rays(1031, test_seed(41));
   Engine engine;
-  for (int per_item : {1, 4}) {
+  for (int per_item : {1, 4, 8, 16}) {
     RunSpec spec;
     spec.options.rays_per_item = per_item;
     engine.set_max_rays_per_launch(0);  // no override: one launch

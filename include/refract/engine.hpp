@@ -74,8 +74,10 @@ struct TraceOptions {
   Method method = Method::heckbert;
   Form form = Form::stable;
   Precision precision = Precision::float32;
-  /// Rays per work-item: 1, or 4 (in-register transpose, SIMD inside the work-item). 0 = the
-  /// library's choice: 4 (measured fastest for every layout on PoCL, docs/benchmark.md).
+  /// Rays per work-item: 1, 4, 8 or 16 consecutive rays in the SIMD lanes of one work-item
+  /// (interleaved layouts go through an in-register transpose). 0 = the library's choice: on CPUs
+  /// 16 for planar and oct32, 8 for packed, xyzw and half (measured fastest on PoCL,
+  /// docs/benchmark.md); 4 on other devices.
   int rays_per_item = 0;
 };
 
@@ -95,6 +97,13 @@ struct KernelConfig {
   bool operator==(const KernelConfig&) const = default;
   /// The OpenCL build options that select this configuration.
   std::string build_options() const;
+  /// Throws ArgumentError naming the field if a value is outside its enumeration, rays_per_item
+  /// is not 1, 4, 8 or 16, no output is selected, a compact layout is asked to store double, or
+  /// per-ray interfaces are asked for without an interface or dispersion table.
+  void check() const;
+  /// A number that identifies the configuration (equal configurations, equal keys), valid for
+  /// configurations that pass check().
+  std::uint64_t key() const;
 };
 
 /// Output spans for a host-array trace; an empty span means "not wanted" (not computed, not
