@@ -71,11 +71,15 @@ typedef int mask1;
 
 #ifdef REFRACT_STORAGE_DOUBLE
 typedef double store_t;
+typedef double8 store_t8;
+typedef double16 store_t16;
 #define convert_store4(x) convert_double4(x)
 #define convert_store8(x) convert_double8(x)
 #define convert_store16(x) convert_double16(x)
 #else
 typedef float store_t;
+typedef float8 store_t8;
+typedef float16 store_t16;
 #define convert_store4(x) convert_float4(x)
 #define convert_store8(x) convert_float8(x)
 #define convert_store16(x) convert_float16(x)

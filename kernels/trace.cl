@@ -22,6 +22,8 @@
 //                          REFLECTANCE_P, ETA, COS_THETA_T: outputs not asked for are neither
 //                          computed nor written (their buffers may be NULL).
 //   plus those of trace_rays.cl (REFRACT_NO_TIR, REFRACT_TIR_POLICY, REFRACT_FRESNEL).
+// Argument stream_outputs (set per launch, TraceOptions::streaming): 8- and 16-ray work-items
+// write their outputs with streaming stores where every output is 64-byte aligned.
 
 #define REFRACT_LAYOUT_PACKED 0
 #define REFRACT_LAYOUT_XYZW 1
@@ -41,6 +43,14 @@ typedef float scalar_t;
 typedef store_t vec_store_t;
 typedef store_t scalar_t;
 #define convert_scalar4(x) convert_store4(x)
+#endif
+
+#if REFRACT_LAYOUT == REFRACT_LAYOUT_HALF || REFRACT_LAYOUT == REFRACT_LAYOUT_OCT32
+typedef float8 scalar_t8;
+typedef float16 scalar_t16;
+#else
+typedef store_t8 scalar_t8;
+typedef store_t16 scalar_t16;
 #endif
 
 #if REFRACT_LAYOUT == REFRACT_LAYOUT_XYZW
@@ -142,8 +152,9 @@ inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stri
 
 // ---- Loads and stores of 8 or 16 consecutive rays (lane sets 8 and 16) ----
 // Planar and octahedral rays load straight into lanes; interleaved layouts load 3 (4 for xyzw)
-// wide vectors and shuffle them into lanes. On PoCL (AVX-512) 8 lanes are the fastest for the
-// interleaved layouts, 16 for the others (docs/benchmark.md, "Rays per work-item").
+// wide vectors and shuffle them into lanes. On PoCL (AVX-512) 16 lanes are the fastest, except
+// for xyzw, whose 16-lane transpose (a vector literal) is slower than its 8-lane shuffles
+// (docs/benchmark.md, "Rays per work-item").
 #if REFRACT_RAYS_PER_ITEM == 8 || REFRACT_RAYS_PER_ITEM == 16
 #define WIDE REFRACT_RAYS_PER_ITEM
 #define real_w REFRACT_PASTE(real, WIDE)
@@ -156,9 +167,29 @@ inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stri
 #define convert_float_w REFRACT_PASTE(convert_float, WIDE)
 #define convert_uchar_w REFRACT_PASTE(convert_uchar, WIDE)
 
-// Lanes of the concatenation a|b, as many as listed (Clang's builtin; constant lanes only).
-#define SHUFFLE(a, b, ...) __builtin_shufflevector(a, b, __VA_ARGS__)
+#if defined(__clang__)
+// Lanes of the concatenation a|b, as many as listed (constant lanes). Clang's builtin compiles
+// each to one two-source permute; OpenCL's shuffle2 is the portable spelling.
+#define SHUFFLE4(a, b, ...) __builtin_shufflevector(a, b, __VA_ARGS__)
+#define SHUFFLE8(a, b, ...) __builtin_shufflevector(a, b, __VA_ARGS__)
+// PUT(n, type, v, i, p): vstore<n>(v, i, p), or where `stream` (in scope) is set a streaming
+// (non-temporal) store: the output line goes to memory without first being read into the cache
+// (no write-allocate), a third less traffic for a batch larger than the cache. `stream` is set
+// only when every output is 64-byte aligned (see refract_batch), as the streaming store needs.
+#define PUT(n, type, v, i, p)                                                         \
+  do {                                                                                \
+    if (stream)                                                                       \
+      __builtin_nontemporal_store((v), (__global REFRACT_PASTE(type, n)*)(p) + (i)); \
+    else                                                                              \
+      REFRACT_PASTE(vstore, n)((v), (i), (p));                                        \
+  } while (0)
+#else
+#define SHUFFLE4(a, b, ...) shuffle2(a, b, (bits4)(__VA_ARGS__))
+#define SHUFFLE8(a, b, ...) shuffle2(a, b, (bits8)(__VA_ARGS__))
+#define PUT(n, type, v, i, p) REFRACT_PASTE(vstore, n)((v), (i), (p))
+#endif
 #if REFRACT_LAYOUT == REFRACT_LAYOUT_HALF
+// Half stores convert as they store: no streaming form.
 #define LOAD8(i, q) convert_real8(vload_half8(i, q))
 #define STORE8(v, i, q) vstore_half8_rte(convert_float8(v), i, q)
 #define LOADW(i, q) convert_real_w(REFRACT_PASTE(vload_half, WIDE)(i, q))
@@ -166,10 +197,33 @@ inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stri
   REFRACT_PASTE(REFRACT_PASTE(vstore_half, WIDE), _rte)(convert_float_w(v), i, q)
 #else
 #define LOAD8(i, q) convert_real8(vload8(i, q))
-#define STORE8(v, i, q) vstore8(convert_store8(v), i, q)
+#define STORE8(v, i, q) PUT(8, store_t, convert_store8(v), i, q)
 #define LOADW(i, q) convert_real_w(VLOADW(i, q))
-#define STOREW(v, i, q) VSTOREW(convert_store_w(v), i, q)
+#define STOREW(v, i, q) PUT(WIDE, store_t, convert_store_w(v), i, q)
 #endif
+
+// Eight packed rays (24 values from q): two-source shuffles with constant lanes, each one
+// vpermt2ps on AVX-512 (component swizzles joined in a vector literal compiled to several times
+// more permutes). 16 lanes take two groups. No private arrays here or below: PoCL turns an array
+// it cannot keep in registers into one copy per work-item of the work-group (on the stack).
+typedef struct {
+  real8 x, y, z;
+} rays8;
+
+inline rays8 load_packed8(__global const vec_store_t* q) {
+  real8 a = LOAD8(0, q), b = LOAD8(1, q), c = LOAD8(2, q);
+  rays8 r;
+  r.x = SHUFFLE8(SHUFFLE8(a, b, 0, 3, 6, 9, 12, 15, 0, 0), c, 0, 1, 2, 3, 4, 5, 10, 13);
+  r.y = SHUFFLE8(SHUFFLE8(a, b, 1, 4, 7, 10, 13, 0, 0, 0), c, 0, 1, 2, 3, 4, 8, 11, 14);
+  r.z = SHUFFLE8(SHUFFLE8(a, b, 2, 5, 8, 11, 14, 0, 0, 0), c, 0, 1, 2, 3, 4, 9, 12, 15);
+  return r;
+}
+
+inline void store_packed8(__global vec_store_t* q, real8 x, real8 y, real8 z, int stream) {
+  STORE8(SHUFFLE8(SHUFFLE8(x, y, 0, 8, 0, 1, 9, 0, 2, 10), z, 0, 1, 8, 3, 4, 9, 6, 7), 0, q);
+  STORE8(SHUFFLE8(SHUFFLE8(x, y, 0, 3, 11, 0, 4, 12, 0, 5), z, 10, 1, 2, 11, 4, 5, 12, 7), 1, q);
+  STORE8(SHUFFLE8(SHUFFLE8(x, y, 13, 0, 6, 14, 0, 7, 15, 0), z, 0, 13, 2, 3, 14, 5, 6, 15), 2, q);
+}
 
 // Interleaved rays: the wide loads hold x0 y0 z0 x1 y1 z1 ... (w = 0 padding for xyzw); the
 // swizzles below pick each component's lanes, and the stores put them back.
@@ -185,8 +239,8 @@ inline vec3_w load_rays_w(__global const vec_store_t* p, ulong first, ulong plan
 #if WIDE == 8
   // Component m of rays 0-1 (a), 2-3 (b), 4-5 (c), 6-7 (d).
 #define XYZW_PICK(m)                                                                 \
-  SHUFFLE(SHUFFLE(a, b, m, m + 4, m + 8, m + 12), SHUFFLE(c, d, m, m + 4, m + 8, m + 12), 0, 1, \
-          2, 3, 4, 5, 6, 7)
+  SHUFFLE8(SHUFFLE4(a, b, m, m + 4, m + 8, m + 12), SHUFFLE4(c, d, m, m + 4, m + 8, m + 12), 0, \
+           1, 2, 3, 4, 5, 6, 7)
   return make_vec3_w(XYZW_PICK(0), XYZW_PICK(1), XYZW_PICK(2));
 #undef XYZW_PICK
 #else
@@ -196,44 +250,37 @@ inline vec3_w load_rays_w(__global const vec_store_t* p, ulong first, ulong plan
 #endif
 #else
   __global const vec_store_t* q = p + 3 * first;
-  // Two-source shuffles with constant lanes (each one vpermt2ps on AVX-512): component swizzles
-  // joined into a vector literal compiled to several times more permutes. 16 lanes take two
-  // groups of 8 rays.
-  real8 x[WIDE / 8], y[WIDE / 8], z[WIDE / 8];
-  for (int g = 0; g < WIDE / 8; ++g) {
-    real8 a = LOAD8(3 * g, q), b = LOAD8(3 * g + 1, q), c = LOAD8(3 * g + 2, q);
-    x[g] = SHUFFLE(SHUFFLE(a, b, 0, 3, 6, 9, 12, 15, 0, 0), c, 0, 1, 2, 3, 4, 5, 10, 13);
-    y[g] = SHUFFLE(SHUFFLE(a, b, 1, 4, 7, 10, 13, 0, 0, 0), c, 0, 1, 2, 3, 4, 8, 11, 14);
-    z[g] = SHUFFLE(SHUFFLE(a, b, 2, 5, 8, 11, 14, 0, 0, 0), c, 0, 1, 2, 3, 4, 9, 12, 15);
-  }
 #if WIDE == 8
-  return make_vec3_w(x[0], y[0], z[0]);
+  rays8 g = load_packed8(q);
+  return make_vec3_w(g.x, g.y, g.z);
 #else
-  return make_vec3_w((real16)(x[0], x[1]), (real16)(y[0], y[1]), (real16)(z[0], z[1]));
+  rays8 g0 = load_packed8(q), g1 = load_packed8(q + 24);
+  return make_vec3_w((real16)(g0.x, g1.x), (real16)(g0.y, g1.y), (real16)(g0.z, g1.z));
 #endif
 #endif
 }
 
-inline void store_rays_w(__global vec_store_t* p, ulong first, ulong plane_stride, vec3_w v) {
+inline void store_rays_w(__global vec_store_t* p, ulong first, ulong plane_stride, vec3_w v,
+                         int stream) {
 #if REFRACT_LAYOUT == REFRACT_LAYOUT_PLANAR
   STOREW(v.x, 0, p + first);
   STOREW(v.y, 0, p + plane_stride + first);
   STOREW(v.z, 0, p + 2 * plane_stride + first);
 #elif REFRACT_LAYOUT == REFRACT_LAYOUT_OCT32
-  VSTOREW(REFRACT_PASTE(oct32_encode_x, WIDE)(v), 0, p + first);
+  PUT(WIDE, uint, REFRACT_PASTE(oct32_encode_x, WIDE)(v), 0, p + first);
 #elif REFRACT_LAYOUT == REFRACT_LAYOUT_XYZW
   __global vec_store_t* q = p + 4 * first;
 #if WIDE == 8
   // xy = x0 y0 x1 y1 ..., z0 = z0 0 z1 0 ...: then two rays (8 values) at a time.
   real8 zero = (real8)(0);
-  real8 xy_lo = SHUFFLE(v.x, v.y, 0, 8, 1, 9, 2, 10, 3, 11);
-  real8 xy_hi = SHUFFLE(v.x, v.y, 4, 12, 5, 13, 6, 14, 7, 15);
-  real8 z0_lo = SHUFFLE(v.z, zero, 0, 8, 1, 8, 2, 8, 3, 8);
-  real8 z0_hi = SHUFFLE(v.z, zero, 4, 8, 5, 8, 6, 8, 7, 8);
-  STOREW(SHUFFLE(xy_lo, z0_lo, 0, 1, 8, 9, 2, 3, 10, 11), 0, q);
-  STOREW(SHUFFLE(xy_lo, z0_lo, 4, 5, 12, 13, 6, 7, 14, 15), 1, q);
-  STOREW(SHUFFLE(xy_hi, z0_hi, 0, 1, 8, 9, 2, 3, 10, 11), 2, q);
-  STOREW(SHUFFLE(xy_hi, z0_hi, 4, 5, 12, 13, 6, 7, 14, 15), 3, q);
+  real8 xy_lo = SHUFFLE8(v.x, v.y, 0, 8, 1, 9, 2, 10, 3, 11);
+  real8 xy_hi = SHUFFLE8(v.x, v.y, 4, 12, 5, 13, 6, 14, 7, 15);
+  real8 z0_lo = SHUFFLE8(v.z, zero, 0, 8, 1, 8, 2, 8, 3, 8);
+  real8 z0_hi = SHUFFLE8(v.z, zero, 4, 8, 5, 8, 6, 8, 7, 8);
+  STOREW(SHUFFLE8(xy_lo, z0_lo, 0, 1, 8, 9, 2, 3, 10, 11), 0, q);
+  STOREW(SHUFFLE8(xy_lo, z0_lo, 4, 5, 12, 13, 6, 7, 14, 15), 1, q);
+  STOREW(SHUFFLE8(xy_hi, z0_hi, 0, 1, 8, 9, 2, 3, 10, 11), 2, q);
+  STOREW(SHUFFLE8(xy_hi, z0_hi, 4, 5, 12, 13, 6, 7, 14, 15), 3, q);
 #else
   STOREW(((real16)(v.x.s0, v.y.s0, v.z.s0, 0, v.x.s1, v.y.s1, v.z.s1, 0, v.x.s2, v.y.s2, v.z.s2,
                    0, v.x.s3, v.y.s3, v.z.s3, 0)),
@@ -250,18 +297,12 @@ inline void store_rays_w(__global vec_store_t* p, ulong first, ulong plane_strid
 #endif
 #else
   __global vec_store_t* q = p + 3 * first;
-  for (int g = 0; g < WIDE / 8; ++g) {
 #if WIDE == 8
-    real8 x = v.x, y = v.y, z = v.z;
+  store_packed8(q, v.x, v.y, v.z, stream);
 #else
-    real8 x = g == 0 ? v.x.lo : v.x.hi, y = g == 0 ? v.y.lo : v.y.hi, z = g == 0 ? v.z.lo : v.z.hi;
+  store_packed8(q, v.x.lo, v.y.lo, v.z.lo, stream);
+  store_packed8(q + 24, v.x.hi, v.y.hi, v.z.hi, stream);
 #endif
-    STORE8(SHUFFLE(SHUFFLE(x, y, 0, 8, 0, 1, 9, 0, 2, 10), z, 0, 1, 8, 3, 4, 9, 6, 7), 3 * g, q);
-    STORE8(SHUFFLE(SHUFFLE(x, y, 0, 3, 11, 0, 4, 12, 0, 5), z, 10, 1, 2, 11, 4, 5, 12, 7),
-           3 * g + 1, q);
-    STORE8(SHUFFLE(SHUFFLE(x, y, 13, 0, 6, 14, 0, 7, 15, 0), z, 0, 13, 2, 3, 14, 5, 6, 15),
-           3 * g + 2, q);
-  }
 #endif
 }
 #endif
@@ -412,30 +453,30 @@ inline void store_x4(REFRACT_OUTPUT_PARAMS, ulong first, ulong plane_stride, ray
 #define convert_scalar_w(x) convert_store_w(x)
 #endif
 inline void store_w(REFRACT_OUTPUT_PARAMS, ulong first, ulong plane_stride,
-                    REFRACT_PASTE(ray_result_x, WIDE) o) {
+                    REFRACT_PASTE(ray_result_x, WIDE) o, int stream) {
 #ifdef REFRACT_WRITE_TRANSMITTED
-  store_rays_w(transmitted, first, plane_stride, o.transmitted);
+  store_rays_w(transmitted, first, plane_stride, o.transmitted, stream);
 #endif
 #ifdef REFRACT_WRITE_REFLECTED
-  store_rays_w(reflected, first, plane_stride, o.reflected);
+  store_rays_w(reflected, first, plane_stride, o.reflected, stream);
 #endif
 #ifdef REFRACT_WRITE_STATUS
-  VSTOREW(convert_uchar_w(o.status), 0, status + first);
+  PUT(WIDE, uchar, convert_uchar_w(o.status), 0, status + first);
 #endif
 #ifdef REFRACT_WRITE_REFLECTANCE
-  VSTOREW(convert_scalar_w(o.reflectance), 0, reflectance + first);
+  PUT(WIDE, scalar_t, convert_scalar_w(o.reflectance), 0, reflectance + first);
 #endif
 #ifdef REFRACT_WRITE_REFLECTANCE_S
-  VSTOREW(convert_scalar_w(o.reflectance_s), 0, reflectance_s + first);
+  PUT(WIDE, scalar_t, convert_scalar_w(o.reflectance_s), 0, reflectance_s + first);
 #endif
 #ifdef REFRACT_WRITE_REFLECTANCE_P
-  VSTOREW(convert_scalar_w(o.reflectance_p), 0, reflectance_p + first);
+  PUT(WIDE, scalar_t, convert_scalar_w(o.reflectance_p), 0, reflectance_p + first);
 #endif
 #ifdef REFRACT_WRITE_ETA
-  VSTOREW(convert_scalar_w(o.eta), 0, eta_out + first);
+  PUT(WIDE, scalar_t, convert_scalar_w(o.eta), 0, eta_out + first);
 #endif
 #ifdef REFRACT_WRITE_COS_THETA_T
-  VSTOREW(convert_scalar_w(o.cos_theta_t), 0, cos_theta_t + first);
+  PUT(WIDE, scalar_t, convert_scalar_w(o.cos_theta_t), 0, cos_theta_t + first);
 #endif
 }
 #endif
@@ -471,7 +512,7 @@ __kernel void refract_batch(__global const vec_store_t* incident, ulong incident
                             __global const scalar_t* wavelength, ulong wavelength_offset,
                             __global const int* interface_index, ulong interface_index_offset,
                             __global const real* interfaces, uint interface_count, ulong count,
-                            ulong plane_stride, real eta1, real eta2) {
+                            ulong plane_stride, real eta1, real eta2, uint stream_outputs) {
   // Offsets are in rays. Pointers of outputs not written may be NULL: offsetting them is harmless
   // since they are never dereferenced.
   incident += RAY_ELEMENTS * incident_offset;
@@ -495,6 +536,40 @@ __kernel void refract_batch(__global const vec_store_t* incident, ulong incident
 #define real_p REFRACT_PASTE(real, PER_ITEM)
 #define mask_p REFRACT_PASTE(mask, PER_ITEM)
   ulong first = PER_ITEM * (ulong)get_global_id(0);
+#if PER_ITEM >= 8
+  // Streaming stores where the host asks for them (a batch larger than the cache) and every
+  // output this build writes starts on a 64-byte boundary: each wide store then covers whole
+  // aligned vectors. The test is the same for every work-item.
+#define REFRACT_ALIGNED(p) ((((ulong)(p)) & 63ul) == 0)
+  int stream = stream_outputs != 0;
+#if REFRACT_LAYOUT == REFRACT_LAYOUT_PLANAR
+  stream &= ((plane_stride * sizeof(vec_store_t)) & 63ul) == 0;
+#endif
+#ifdef REFRACT_WRITE_TRANSMITTED
+  stream &= REFRACT_ALIGNED(transmitted);
+#endif
+#ifdef REFRACT_WRITE_REFLECTED
+  stream &= REFRACT_ALIGNED(reflected);
+#endif
+#ifdef REFRACT_WRITE_STATUS
+  stream &= REFRACT_ALIGNED(status);
+#endif
+#ifdef REFRACT_WRITE_REFLECTANCE
+  stream &= REFRACT_ALIGNED(reflectance);
+#endif
+#ifdef REFRACT_WRITE_REFLECTANCE_S
+  stream &= REFRACT_ALIGNED(reflectance_s);
+#endif
+#ifdef REFRACT_WRITE_REFLECTANCE_P
+  stream &= REFRACT_ALIGNED(reflectance_p);
+#endif
+#ifdef REFRACT_WRITE_ETA
+  stream &= REFRACT_ALIGNED(eta_out);
+#endif
+#ifdef REFRACT_WRITE_COS_THETA_T
+  stream &= REFRACT_ALIGNED(cos_theta_t);
+#endif
+#endif
   if (first + PER_ITEM <= count) {
     real_p e1 = (real_p)(eta1), e2 = (real_p)(eta2);
     mask_p bad = (mask_p)(0);
@@ -517,7 +592,7 @@ __kernel void refract_batch(__global const vec_store_t* incident, ulong incident
     REFRACT_PASTE(ray_result_x, PER_ITEM) o = REFRACT_PASTE(trace_rays_x, PER_ITEM)(
         load_rays_w(incident, first, plane_stride), load_rays_w(normal, first, plane_stride), e1,
         e2, bad);
-    store_w(REFRACT_OUTPUT_ARGS, first, plane_stride, o);
+    store_w(REFRACT_OUTPUT_ARGS, first, plane_stride, o, stream);
 #endif
   } else {
     // The last work-item takes the rays left over, one at a time.

@@ -90,6 +90,7 @@ std::vector<DeviceInfo> list_devices() {
       info.host_unified_memory = dev.getInfo<CL_DEVICE_HOST_UNIFIED_MEMORY>() != CL_FALSE;
       info.max_alloc_bytes = dev.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
       info.global_memory_bytes = dev.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
+      info.global_cache_bytes = dev.getInfo<CL_DEVICE_GLOBAL_MEM_CACHE_SIZE>();
       info.compute_units = dev.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
       out.push_back(std::move(info));
     }

@@ -148,21 +148,12 @@ namespace {
 
 /// Rays per work-item when the caller leaves it to the library. On CPUs (PoCL leaves one-ray
 /// kernels scalar) the fastest lane count per layout, measured side by side at 2^20 and 2^24 rays
-/// (docs/benchmark.md, "Rays per work-item"): 16 lanes (one AVX-512 register) where rays load
-/// straight into lanes, 8 where an interleaved layout is transposed (the 16-lane transposes
-/// compiled to slower code). Other devices: 4, not measured (no GPU was available).
+/// (docs/benchmark.md, "Rays per work-item"): 16 lanes (one AVX-512 register), except xyzw,
+/// whose 16-lane transpose compiled to slower code than its 8-lane one. Other devices: 4, not
+/// measured (no GPU was available).
 int automatic_rays_per_item(const DeviceInfo& device, Layout layout) {
   if (!device.is_cpu) return 4;
-  switch (layout) {
-    case Layout::planar:
-    case Layout::oct32:
-      return 16;
-    case Layout::packed:
-    case Layout::xyzw:
-    case Layout::half:
-      return 8;
-  }
-  return 4;
+  return layout == Layout::xyzw ? 8 : 16;
 }
 
 DeviceInfo info_for(const cl::Device& device) {
@@ -319,6 +310,10 @@ Engine::Impl::PooledKernel Engine::Impl::acquire_kernel(CachedProgram& p) {
   PooledKernel k;
   k.kernel = cl_checked("creating kernel refract_batch",
                         [&] { return cl::Kernel(p.program, "refract_batch"); });
+  const std::size_t most = cl_checked("CL_KERNEL_WORK_GROUP_SIZE", [&] {
+    return k.kernel.getWorkGroupInfo<CL_KERNEL_WORK_GROUP_SIZE>(device);
+  });
+  while (k.local_size > 1 && k.local_size > most) k.local_size /= 2;
   return k;
 }
 

@@ -44,6 +44,8 @@ struct Engine::Impl {
   struct PooledKernel {
     static constexpr cl_uint kMaxArgs = 32;
     cl::Kernel kernel;
+    /// Work-group size of wide launches: 256, or less where the kernel allows less.
+    std::size_t local_size = 256;
     std::array<std::uint64_t, kMaxArgs> value{};  // bit pattern (cl_mem handle for buffers)
     std::uint32_t known = 0;                      // bit a: value[a] is what the kernel holds
 

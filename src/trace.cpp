@@ -1,6 +1,7 @@
 // refract: launches kernels/trace.cl (the batch kernel) for host arrays and device buffers.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 
@@ -64,8 +65,25 @@ void poison(const HostBatch<Real>& h) {
   std::fill(h.status.begin(), h.status.end(), std::uint8_t{255});
 }
 
+/// Whether this launch asks the kernel for streaming stores (TraceOptions::streaming).
+bool streaming_stores(const DeviceInfo& device, const KernelConfig& c, const DeviceBatch& b,
+                      TraceOptions::Streaming mode) {
+  if (mode == TraceOptions::Streaming::always) return true;
+  if (mode == TraceOptions::Streaming::never || !device.is_cpu) return false;
+  // Bytes one launch reads and writes: past the cache, written lines would be evicted before
+  // anyone read them, so reading them in first (write-allocate) is wasted traffic.
+  const std::size_t vec = bytes_per_vector(c.layout, c.precision);
+  const std::size_t scalar = bytes_per_scalar(c.layout, c.precision);
+  const Outputs& o = c.outputs;
+  const std::size_t per_ray =
+      vec * (2 + o.transmitted + o.reflected) + o.status +
+      scalar * (o.reflectance + o.reflectance_s + o.reflectance_p + o.eta + o.cos_theta_t);
+  return static_cast<double>(b.count) * static_cast<double>(per_ray) >
+         static_cast<double>(device.global_cache_bytes);
+}
+
 void set_kernel_args(Engine::Impl::PooledKernel& k, const DeviceBatch& b, const EffectInputs& fx,
-                     double eta1, double eta2, Precision precision) {
+                     double eta1, double eta2, Precision precision, bool stream) {
   cl_uint a = 0;
   auto view_arg = [&](const BufferView& v) {
     k.set(a++, v.buffer);
@@ -86,6 +104,7 @@ void set_kernel_args(Engine::Impl::PooledKernel& k, const DeviceBatch& b, const 
     k.set(a++, static_cast<cl_float>(eta1));
     k.set(a++, static_cast<cl_float>(eta2));
   }
+  k.set(a++, static_cast<cl_uint>(stream ? 1 : 0));
 }
 
 Outputs outputs_of(const DeviceBatch& b) {
@@ -216,10 +235,23 @@ cl::Event Engine::enqueue_trace_on(const cl::CommandQueue& queue, const DeviceBa
   KernelLease lease(*impl_, config);
   const std::size_t per_item = static_cast<std::size_t>(config.rays_per_item);
   try {
-    set_kernel_args(lease.get(), b, fx, eta1, eta2, options.precision);
-    queue.enqueueNDRangeKernel(lease.get().kernel, cl::NullRange,
-                               cl::NDRange((b.count + per_item - 1) / per_item), cl::NullRange,
-                               &wait_for, &event);
+    set_kernel_args(lease.get(), b, fx, eta1, eta2, options.precision,
+                    streaming_stores(impl_->info, config, b, options.streaming));
+    const std::size_t items = (b.count + per_item - 1) / per_item;
+    if (per_item >= 8) {
+      // An explicit work-group size for the wide builds: PoCL gives a work-group of up to 4096
+      // work-items one stack frame holding a copy of every value it cannot keep in registers
+      // per work-item, and for 16 double lanes that frame outgrew its thread's stack
+      // (SIGSEGV). 256 measured as fast as PoCL's choice (docs/benchmark.md). Work-items past
+      // the last ray do nothing.
+      const std::size_t local = lease.get().local_size;
+      queue.enqueueNDRangeKernel(lease.get().kernel, cl::NullRange,
+                                 cl::NDRange((items + local - 1) / local * local),
+                                 cl::NDRange(local), &wait_for, &event);
+    } else {
+      queue.enqueueNDRangeKernel(lease.get().kernel, cl::NullRange, cl::NDRange(items),
+                                 cl::NullRange, &wait_for, &event);
+    }
   } catch (const cl::Error& e) {
     // The message is built only on failure: this is the per-call hot path.
     throw OpenCLError(e.err(), e.what(),

@@ -123,9 +123,9 @@ TEST(ProgramCache, AutomaticRaysPerItemFollowsTheLayoutOnCpus) {
   const Outputs all;
   EXPECT_EQ(engine.config_for({}, Layout::planar, all).rays_per_item, 16);
   EXPECT_EQ(engine.config_for({}, Layout::oct32, all).rays_per_item, 16);
-  EXPECT_EQ(engine.config_for({}, Layout::packed, all).rays_per_item, 8);
+  EXPECT_EQ(engine.config_for({}, Layout::packed, all).rays_per_item, 16);
   EXPECT_EQ(engine.config_for({}, Layout::xyzw, all).rays_per_item, 8);
-  EXPECT_EQ(engine.config_for({}, Layout::half, all).rays_per_item, 8);
+  EXPECT_EQ(engine.config_for({}, Layout::half, all).rays_per_item, 16);
   TraceOptions one;
   one.rays_per_item = 1;
   EXPECT_EQ(engine.config_for(one, Layout::planar, all).rays_per_item, 1);
@@ -158,31 +158,32 @@ struct Out {
 /// One device-buffer trace of rays [offset, offset + count) of `b`, outputs read back; output
 /// buffers are fresh and poisoned, so a stale argument shows as a mismatch or as poison.
 Out device_trace(Engine& engine, const Batch& b, std::size_t offset, std::size_t count, double eta1,
-                 double eta2) {
+                 double eta2, const TraceOptions& options = {}, std::size_t out_offset = 0) {
   const cl::Context& ctx = engine.context();
   const std::size_t n = b.size();
   cl::Buffer bi(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, 12 * n,
                 const_cast<float*>(b.incident.data()));
   cl::Buffer bn(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, 12 * n,
                 const_cast<float*>(b.normal.data()));
-  std::vector<float> poison(3 * count, std::nanf(""));
-  std::vector<std::uint8_t> status_poison(count, kPoisonStatus);
-  cl::Buffer bt(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, 12 * count, poison.data());
-  cl::Buffer br(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, 12 * count, poison.data());
-  cl::Buffer bs(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, count, status_poison.data());
+  const std::size_t slots = out_offset + count;
+  std::vector<float> poison(3 * slots, std::nanf(""));
+  std::vector<std::uint8_t> status_poison(slots, kPoisonStatus);
+  cl::Buffer bt(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, 12 * slots, poison.data());
+  cl::Buffer br(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, 12 * slots, poison.data());
+  cl::Buffer bs(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, slots, status_poison.data());
   DeviceBatch d;
   d.count = count;
   d.incident = {bi, offset};
   d.normal = {bn, offset};
-  d.transmitted = {bt, 0};
-  d.reflected = {br, 0};
-  d.status = {bs, 0};
-  engine.enqueue_trace(d, eta1, eta2).wait();
+  d.transmitted = {bt, out_offset};
+  d.reflected = {br, out_offset};
+  d.status = {bs, out_offset};
+  engine.enqueue_trace(d, eta1, eta2, options).wait();
   Out o{std::vector<float>(3 * count), std::vector<float>(3 * count),
         std::vector<std::uint8_t>(count)};
-  engine.queue().enqueueReadBuffer(bt, CL_TRUE, 0, 12 * count, o.t.data());
-  engine.queue().enqueueReadBuffer(br, CL_TRUE, 0, 12 * count, o.r.data());
-  engine.queue().enqueueReadBuffer(bs, CL_TRUE, 0, count, o.s.data());
+  engine.queue().enqueueReadBuffer(bt, CL_TRUE, 12 * out_offset, 12 * count, o.t.data());
+  engine.queue().enqueueReadBuffer(br, CL_TRUE, 12 * out_offset, 12 * count, o.r.data());
+  engine.queue().enqueueReadBuffer(bs, CL_TRUE, out_offset, count, o.s.data());
   for (std::size_t k = 0; k < count; ++k) EXPECT_LE(o.s[k], 2) << "ray " << k << " never written";
   return o;
 }
@@ -236,6 +237,56 @@ TEST(KernelArguments, HostTracesThroughOneKernelFollowEveryArrayAndIndex) {
         ASSERT_EQ(0, std::memcmp(r.data(), r0.data(), 4 * r.size())) << "round " << round;
         ASSERT_EQ(s, s0) << "round " << round;
       }
+}
+
+// ---- Streaming (non-temporal) stores ----
+
+TEST(StreamingStores, SameResultsAsCachedStoresInEveryLayoutAndWidth) {
+  Engine engine;
+  // 1027 rays (a ragged end for 8 and 16 lanes), entering and leaving: some totally reflect.
+  std::mt19937_64 rng(test_seed(75));
+  Rays rays;
+  for (int k = 0; k < 1027; ++k) rays.push(random_unit(rng), random_unit(rng));
+  for (Precision p : {Precision::float32, Precision::float64}) {
+    if (p == Precision::float64 && !engine.device().fp64) continue;
+    for (Layout layout : {Layout::packed, Layout::xyzw, Layout::planar})
+      for (int per_item : {8, 16})
+        for (Path path : {Path::device_buffers, Path::host_arrays}) {
+          if (path == Path::host_arrays && layout != Layout::packed) continue;
+          SCOPED_TRACE(testing::Message()
+                       << to_string(p) << " " << to_string(layout) << " r" << per_item
+                       << (path == Path::host_arrays ? " host arrays" : " device buffers"));
+          RunSpec spec;
+          spec.options.precision = p;
+          spec.options.rays_per_item = per_item;
+          spec.layout = layout;
+          spec.path = path;
+          spec.options.streaming = TraceOptions::Streaming::never;
+          const Results cached = run(engine, rays, 1.0, 1.5, spec);
+          spec.options.streaming = TraceOptions::Streaming::always;
+          const Results streamed = run(engine, rays, 1.0, 1.5, spec);
+          EXPECT_EQ(streamed.transmitted, cached.transmitted);
+          EXPECT_EQ(streamed.reflected, cached.reflected);
+          EXPECT_EQ(streamed.status, cached.status);
+        }
+  }
+}
+
+TEST(StreamingStores, MisalignedOutputsFallBackToOrdinaryStores) {
+  // Outputs one ray (12 bytes) into their buffers: not 64-byte aligned, so the kernel must not
+  // issue aligned streaming stores (they would fault) and must still write every ray.
+  Engine engine;
+  const Batch a = random_batch(1000, test_seed(76));
+  for (int per_item : {8, 16})
+    for (std::size_t out_offset : {std::size_t{0}, std::size_t{1}, std::size_t{5}}) {
+      SCOPED_TRACE(testing::Message() << "r" << per_item << ", outputs at ray " << out_offset);
+      TraceOptions streamed, cached;
+      streamed.rays_per_item = cached.rays_per_item = per_item;
+      streamed.streaming = TraceOptions::Streaming::always;
+      cached.streaming = TraceOptions::Streaming::never;
+      EXPECT_EQ(device_trace(engine, a, 0, 1000, 1.0, 1.5, streamed, out_offset),
+                device_trace(engine, a, 0, 1000, 1.0, 1.5, cached, 0));
+    }
 }
 
 }  // namespace

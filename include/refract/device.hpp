@@ -19,6 +19,7 @@ struct DeviceInfo {
   bool correctly_rounded_sqrt = false;  ///< CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT (float-correct).
   bool host_unified_memory = false;     ///< Host and device share memory: zero-copy buffers.
   std::uint64_t max_alloc_bytes = 0, global_memory_bytes = 0;
+  std::uint64_t global_cache_bytes = 0;  ///< CL_DEVICE_GLOBAL_MEM_CACHE_SIZE (0: none reported).
   unsigned compute_units = 0;
 
   /// "platform 0 device 0: <device> (<platform>, <version>)", for people reading output.
