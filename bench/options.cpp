@@ -12,6 +12,8 @@ std::string Variant::label() const {
                   std::string(refract::to_string(form)) + " " +
                   std::string(refract::to_string(precision)) + " " + std::string(layout->name) +
                   " r" + std::to_string(rays_per_item);
+  if (streaming == refract::TraceOptions::Streaming::always) s += " streamed";
+  if (streaming == refract::TraceOptions::Streaming::never) s += " cached";
   return s;
 }
 
@@ -22,7 +24,9 @@ std::vector<Variant> Options::variants() const {
       if (refract::stores_double(precision) && !layout->stores_double) continue;
       for (refract::Method method : methods)
         for (refract::Form form : forms)
-          for (int rpi : rays_per_item) out.push_back({method, form, precision, layout, rpi});
+          for (int rpi : rays_per_item)
+            for (refract::TraceOptions::Streaming st : streaming)
+              out.push_back({method, form, precision, layout, rpi, st});
     }
   return out;
 }
@@ -94,8 +98,18 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
                                        " (default all; the compact half and oct32 "
                                        "layouts store float only)")
                         ->delimiter(',');
-  auto* o_rpi = app.add_option("--rays-per-item", rpi, "1,4,8,16 (default all; --quick: 8,16)")
-                    ->delimiter(',');
+  auto* o_rpi =
+      app.add_option("--rays-per-item", rpi, "1,4,8,16 (default all; --quick: 16)")->delimiter(',');
+  std::vector<std::string> streaming{"auto"};
+  auto* o_streaming =
+      app.add_option(
+             "--streaming", streaming,
+             "Output stores, one variant each: auto (the library's choice: streaming stores "
+             "for 8/16 rays per work-item where a launch outgrows the cache), always, never "
+             "(default auto; --quick: auto,never)")
+          ->delimiter(',')
+          ->capture_default_str()
+          ->check(CLI::IsMember({"auto", "always", "never"}));
   auto* o_repeats =
       app.add_option("--repeats", o.repeats, "Timed samples per measurement (--quick: 5)")
           ->capture_default_str()
@@ -110,8 +124,9 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
   app.add_option("--eta2", o.eta2, "Index of medium 2")->capture_default_str();
   app.add_option("--seed", o.seed, "Seed of the ray generator")->capture_default_str();
   app.add_flag("--quick", o.quick,
-               "Under 2 minutes: heckbert/other stable float,float-fast packed/planar with 4 rays "
-               "per work-item, 2^16, 2^20 and 2^24 rays, peers at every size");
+               "Under 2 minutes: heckbert/other stable float,float-fast packed/planar with 16 "
+               "rays per work-item, streaming and cached stores, 2^16, 2^20 and 2^24 rays, "
+               "peers at every size");
   app.add_flag("!--no-kernel", o.kernels, "Skip the kernel variants (peers and roofline only)");
   app.add_flag("!--no-end-to-end", o.end_to_end, "Skip end-to-end (host arrays) timing");
   app.add_flag("!--no-peers", o.peers, "Skip the C++ and glm peers");
@@ -176,9 +191,10 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
     std::vector<std::string> every_layout;
     for (const LayoutSpec& l : layout_table()) every_layout.emplace_back(l.name);
     pick(o_layouts, layouts, {"packed", "planar"}, every_layout);
-    if (o_rpi->count() == 0)
-      rpi = o.quick ? std::vector<int>{8, 16} : std::vector<int>{1, 4, 8, 16};
+    if (o_rpi->count() == 0) rpi = o.quick ? std::vector<int>{16} : std::vector<int>{1, 4, 8, 16};
     if (o_repeats->count() == 0 && o.quick) o.repeats = 5;
+    // --quick shows what streaming stores give: each variant also with cached stores.
+    if (o_streaming->count() == 0 && o.quick) streaming = {"auto", "never"};
 
     for (const std::string& s : sizes) {
       int k = parse_size(s);
@@ -206,6 +222,13 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
         throw CLI::ValidationError("--rays-per-item", "must be 1, 4, 8 or 16");
       if (std::find(o.rays_per_item.begin(), o.rays_per_item.end(), r) == o.rays_per_item.end())
         o.rays_per_item.push_back(r);
+    }
+    for (const std::string& st : streaming) {
+      auto mode = st == "always"  ? refract::TraceOptions::Streaming::always
+                  : st == "never" ? refract::TraceOptions::Streaming::never
+                                  : refract::TraceOptions::Streaming::automatic;
+      if (std::find(o.streaming.begin(), o.streaming.end(), mode) == o.streaming.end())
+        o.streaming.push_back(mode);
     }
     if (!(o.eta1 > 0) || !(o.eta2 > 0))
       throw CLI::ValidationError("--eta1/--eta2", "refractive indices must be positive");

@@ -17,6 +17,8 @@ struct Variant {
   refract::Precision precision;
   const LayoutSpec* layout;
   int rays_per_item;
+  /// Output stores: automatic (the library's choice), always streaming, or never.
+  refract::TraceOptions::Streaming streaming = refract::TraceOptions::Streaming::automatic;
 
   refract::TraceOptions trace_options() const {
     refract::TraceOptions o;
@@ -24,10 +26,11 @@ struct Variant {
     o.form = form;
     o.precision = precision;
     o.rays_per_item = rays_per_item;
+    o.streaming = streaming;
     return o;
   }
   Storage storage() const { return storage_of(precision); }
-  /// "heckbert stable float packed r4"
+  /// "heckbert stable float packed r4", plus " streamed" / " cached" where streaming is forced
   std::string label() const;
 };
 
@@ -38,6 +41,7 @@ struct Options {
   std::vector<refract::Precision> precisions;
   std::vector<const LayoutSpec*> layouts;
   std::vector<int> rays_per_item;
+  std::vector<refract::TraceOptions::Streaming> streaming;
 
   int repeats = 7;              ///< Timed samples per competitor (after the warm-up round).
   double min_sample_s = 0.005;  ///< A sample repeats a call until it lasts this long.

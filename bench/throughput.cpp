@@ -584,6 +584,9 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
       r["form"] = std::string(refract::to_string(v.form));
       r["precision"] = std::string(refract::to_string(v.precision));
       r["rays_per_item"] = v.rays_per_item;
+      r["streaming"] = v.streaming == refract::TraceOptions::Streaming::always  ? "always"
+                       : v.streaming == refract::TraceOptions::Streaming::never ? "never"
+                                                                                : "auto";
       check_fields(r, "", c);
       if (!c.samples.empty()) {
         r = summary_fields(r, "kernel", summarize(c.samples));
