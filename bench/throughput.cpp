@@ -684,7 +684,7 @@ void SizeRun::print_size_summary() {
         "   working sets marked * fit in the %zu MiB last-level cache: fractions above 1 "
         "are cache, not DRAM, bandwidth\n",
         llc >> 20);
-  std::printf("  %-38s %5s | %-26s %8s %6s %6s | %-26s %8s %6s %6s | %6s %6s  %s\n", "variant",
+  std::printf("  %-45s %5s | %-26s %8s %6s %6s | %-26s %8s %6s %6s | %6s %6s  %s\n", "variant",
               "B/ray", "kernel ms", "Mray/s", "GB/s", "/triad", "end-to-end ms", "Mray/s", "/triad",
               "e2e/k", "k/peer", "e/peer", "check");
   for (Record* k : kernels) {
@@ -697,7 +697,7 @@ void SizeRun::print_size_summary() {
                        : ok                ? "ok"
                                            : "CHECK FAILED";
     std::printf(
-        "  %-38s %4zu%s | %-26s %8.1f %6.1f %6.2f | %-26s %8.1f %6.2f %6.2f | %6.2f %6.2f  %s\n",
+        "  %-45s %4zu%s | %-26s %8.1f %6.1f %6.2f | %-26s %8.1f %6.2f %6.2f | %6.2f %6.2f  %s\n",
         r["name"].get<std::string>().c_str(), r["bytes_per_ray"].get<std::size_t>(),
         r["fits_in_last_level_cache"] == true ? "*" : " ", ms_range(r, "kernel").c_str(),
         number_or(r, "mrays_per_s", NAN), number_or(r, "gbytes_per_s", NAN),
@@ -710,7 +710,7 @@ void SizeRun::print_size_summary() {
   for (Record* p : peer_records) {
     const Record& r = *p;
     bool ok = r["check_ok"] == true;
-    std::printf("  %-38s %4zu%s | %-26s %8s %6s %6s | %-26s %8.1f %6.2f %6s | %6s %6s  %s\n",
+    std::printf("  %-45s %4zu%s | %-26s %8s %6s %6s | %-26s %8.1f %6.2f %6s | %6s %6s  %s\n",
                 ("peer " + r["name"].get<std::string>()).c_str(),
                 r["bytes_per_ray"].get<std::size_t>(),
                 r["fits_in_last_level_cache"] == true ? "*" : " ", "-", "", "", "",

@@ -147,13 +147,14 @@ std::string KernelConfig::build_options() const {
 namespace {
 
 /// Rays per work-item when the caller leaves it to the library. On CPUs (PoCL leaves one-ray
-/// kernels scalar) the fastest lane count per layout, measured side by side at 2^20 and 2^24 rays
-/// (docs/benchmark.md, "Rays per work-item"): 16 lanes (one AVX-512 register), except xyzw,
-/// whose 16-lane transpose compiled to slower code than its 8-lane one. Other devices: 4, not
-/// measured (no GPU was available).
-int automatic_rays_per_item(const DeviceInfo& device, Layout layout) {
+/// kernels scalar) the fastest lane count measured side by side at 2^20 and 2^24 rays
+/// (docs/benchmark.md, "Rays per work-item"): 16 float lanes (one AVX-512 register), but 8 for
+/// xyzw (its 16-lane transpose compiled to slower code) and 8 where the arithmetic is double
+/// (16 double lanes are two registers per value and spilled). Other devices: 4, not measured (no
+/// GPU was available).
+int automatic_rays_per_item(const DeviceInfo& device, Layout layout, Precision precision) {
   if (!device.is_cpu) return 4;
-  return layout == Layout::xyzw ? 8 : 16;
+  return layout == Layout::xyzw || needs_fp64(precision) ? 8 : 16;
 }
 
 DeviceInfo info_for(const cl::Device& device) {
@@ -223,8 +224,9 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   if (options.rays_per_item != 0 && !valid_rays_per_item(options.rays_per_item))
     throw ArgumentError("TraceOptions::rays_per_item is " + std::to_string(options.rays_per_item) +
                         "; it must be 0 (automatic), 1, 4, 8 or 16");
-  c.rays_per_item = options.rays_per_item != 0 ? options.rays_per_item
-                                               : automatic_rays_per_item(impl_->info, layout);
+  c.rays_per_item = options.rays_per_item != 0
+                        ? options.rays_per_item
+                        : automatic_rays_per_item(impl_->info, layout, options.precision);
   return c;
 }
 

@@ -70,6 +70,8 @@ bool streaming_stores(const DeviceInfo& device, const KernelConfig& c, const Dev
                       TraceOptions::Streaming mode) {
   if (mode == TraceOptions::Streaming::always) return true;
   if (mode == TraceOptions::Streaming::never || !device.is_cpu) return false;
+  // oct32 is bound by its encoding, not by memory: streaming stores measured 0.67x there.
+  if (c.layout == Layout::oct32) return false;
   // Bytes one launch reads and writes: past the cache, written lines would be evicted before
   // anyone read them, so reading them in first (write-allocate) is wasted traffic.
   const std::size_t vec = bytes_per_vector(c.layout, c.precision);

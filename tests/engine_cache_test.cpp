@@ -126,6 +126,11 @@ TEST(ProgramCache, AutomaticRaysPerItemFollowsTheLayoutOnCpus) {
   EXPECT_EQ(engine.config_for({}, Layout::packed, all).rays_per_item, 16);
   EXPECT_EQ(engine.config_for({}, Layout::xyzw, all).rays_per_item, 8);
   EXPECT_EQ(engine.config_for({}, Layout::half, all).rays_per_item, 16);
+  TraceOptions dbl;
+  dbl.precision = Precision::float64;
+  EXPECT_EQ(engine.config_for(dbl, Layout::planar, all).rays_per_item, 8);
+  dbl.precision = Precision::mixed;
+  EXPECT_EQ(engine.config_for(dbl, Layout::packed, all).rays_per_item, 8);
   TraceOptions one;
   one.rays_per_item = 1;
   EXPECT_EQ(engine.config_for(one, Layout::planar, all).rays_per_item, 1);

@@ -70,6 +70,40 @@ TEST(Limits, EmptyDeviceBatchCompletesAndWritesNothing) {
   EXPECT_EQ(engine.build_stats().programs_built, 0u) << "an empty batch built a kernel";
 }
 
+// ---- Work-group size of wide kernels ----
+
+TEST(Limits, WideDoubleKernelsOnLargeLaunchesKeepWithinTheStack) {
+  // PoCL compiles one work-group function with a stack frame holding, per work-item, every value
+  // it cannot keep in registers; with its default work-group of 4096 work-items, 16 lanes of
+  // double in the xyzw and packed layouts needed a 13 MB frame and crashed the process
+  // (SIGSEGV, found by the benchmark). The library now launches wide builds in work-groups of
+  // 256: a launch of 2^18 rays (16384 work-items) must go through and match small launches.
+  Engine engine;
+  if (!engine.device().fp64) GTEST_SKIP() << "no fp64 on this device";
+  const std::size_t n = std::size_t{1} << 18, period = 1031;
+  const Rays pattern = mixed_rays(period, test_seed(44));
+  Rays rays;
+  for (std::size_t k = 0; k < n; ++k) rays.push(pattern.i(k % period), pattern.n(k % period));
+  for (Layout layout : {Layout::xyzw, Layout::packed, Layout::planar})
+    for (int per_item : {8, 16}) {
+      SCOPED_TRACE(std::string(to_string(layout)) + " r" + std::to_string(per_item));
+      RunSpec spec;
+      spec.options.precision = Precision::float64;
+      spec.options.rays_per_item = per_item;
+      spec.layout = layout;
+      spec.path = Path::device_buffers;
+      const Results small = run(engine, pattern, 1.0, 1.5, spec);
+      const Results big = run(engine, rays, 1.0, 1.5, spec);
+      std::size_t wrong = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        const std::size_t p = k % period;
+        wrong +=
+            big.status[k] != small.status[p] || big.t(k) != small.t(p) || big.r(k) != small.r(p);
+      }
+      EXPECT_EQ(wrong, 0u);
+    }
+}
+
 // ---- Chunks ----
 
 TEST(Limits, ChunkBoundariesAreInvisibleBitForBit) {

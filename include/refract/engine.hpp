@@ -76,14 +76,16 @@ struct TraceOptions {
   Precision precision = Precision::float32;
   /// Rays per work-item: 1, 4, 8 or 16 consecutive rays in the SIMD lanes of one work-item
   /// (interleaved layouts go through an in-register transpose). 0 = the library's choice: on CPUs
-  /// 16, or 8 for xyzw (measured fastest on PoCL, docs/benchmark.md); 4 on other devices.
+  /// 16, or 8 for xyzw and for double arithmetic (mixed, double) (measured fastest on PoCL,
+  /// docs/benchmark.md); 4 on other devices.
   int rays_per_item = 0;
   /// Streaming (non-temporal) stores of the outputs: they go to memory without being read into
   /// the cache first, which saves a third of the memory traffic of a batch larger than the cache
   /// but leaves the outputs out of the cache for whoever reads them next. Used only by 8- and
   /// 16-ray work-items compiled by Clang (PoCL and most drivers), on 64-byte aligned outputs.
   enum class Streaming {
-    automatic,  ///< On CPUs where one launch moves more bytes than the device's global cache.
+    automatic,  ///< On CPUs where one launch moves more bytes than the device's global cache
+                ///< (not for oct32: measured slower there, docs/benchmark.md).
     always,
     never,
   };
