@@ -105,7 +105,8 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
       app.add_option(
              "--streaming", streaming,
              "Output stores, one variant each: auto (the library's choice: streaming stores "
-             "for 8/16 rays per work-item where a launch outgrows the cache), always, never "
+             "for 8/16 rays per work-item where a launch outgrows a quarter of the cache), always, "
+             "never "
              "(default auto; --quick: auto,never)")
           ->delimiter(',')
           ->capture_default_str()

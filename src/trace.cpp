@@ -72,16 +72,25 @@ bool streaming_stores(const DeviceInfo& device, const KernelConfig& c, const Dev
   if (mode == TraceOptions::Streaming::never || !device.is_cpu) return false;
   // oct32 is bound by its encoding, not by memory: streaming stores measured 0.67x there.
   if (c.layout == Layout::oct32) return false;
-  // Bytes one launch reads and writes: past the cache, written lines would be evicted before
-  // anyone read them, so reading them in first (write-allocate) is wasted traffic.
+  // With more than four output arrays streaming stores collapsed (the effects ladder's
+  // polarised step: 4.3x slower than ordinary stores), presumably out of write-combining
+  // buffers; up to four (T, R, status, reflectance) they gain 10-65 % (docs/benchmark.md).
+  const Outputs& o = c.outputs;
+  const int arrays = o.transmitted + o.reflected + o.status + o.reflectance + o.reflectance_s +
+                     o.reflectance_p + o.eta + o.cos_theta_t;
+  if (arrays > 4) return false;
+  // Bytes one launch reads and writes: past the cache, written lines are evicted before anyone
+  // reads them, so reading them in first (write-allocate) is wasted traffic.
   const std::size_t vec = bytes_per_vector(c.layout, c.precision);
   const std::size_t scalar = bytes_per_scalar(c.layout, c.precision);
-  const Outputs& o = c.outputs;
   const std::size_t per_ray =
       vec * (2 + o.transmitted + o.reflected) + o.status +
       scalar * (o.reflectance + o.reflectance_s + o.reflectance_p + o.eta + o.cos_theta_t);
+  // A quarter of the cache: at 2^21 rays (103 MB, 0.4 of this machine's 260 MiB L3) streaming
+  // stores already measured 1.44x faster (planar float), while a batch of a few tens of MB
+  // keeps its outputs in the cache for whoever reads them next.
   return static_cast<double>(b.count) * static_cast<double>(per_ray) >
-         static_cast<double>(device.global_cache_bytes);
+         static_cast<double>(device.global_cache_bytes) / 4;
 }
 
 void set_kernel_args(Engine::Impl::PooledKernel& k, const DeviceBatch& b, const EffectInputs& fx,

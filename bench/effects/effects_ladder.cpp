@@ -61,7 +61,20 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats, "Timed runs per row (median)")->capture_default_str();
   app.add_option("--json", json_file, "Write the rows as JSON");
   app.add_option("--scenes", scenes_dir, "Folder of sample scenes")->capture_default_str();
+  std::string streaming = "auto";
+  int rays_per_item = 0;
+  app.add_option("--streaming", streaming, "Output stores of the ladder: auto, always, never")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "always", "never"}));
+  app.add_option("--rays-per-item", rays_per_item, "Rays per work-item of the ladder (0: auto)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({0, 1, 4, 8, 16}));
   CLI11_PARSE(app, argc, argv);
+  TraceOptions ladder_options;
+  ladder_options.rays_per_item = rays_per_item;
+  ladder_options.streaming = streaming == "always"  ? TraceOptions::Streaming::always
+                             : streaming == "never" ? TraceOptions::Streaming::never
+                                                    : TraceOptions::Streaming::automatic;
 
   Engine engine;
   std::fprintf(stderr, "device: %s\n", engine.device().describe().c_str());
@@ -167,20 +180,21 @@ int main(int argc, char** argv) {
       fx.interface_count = 4;
       bytes[i] += 4;
     }
-    engine.enqueue_trace(batch, fx, 1.0, 1.5).wait();  // warm-up and program build
+    engine.enqueue_trace(batch, fx, 1.0, 1.5, ladder_options).wait();  // warm-up and build
   }
   std::vector<std::vector<double>> times(steps);
   for (int r = 0; r < repeats; ++r)
     for (std::size_t i = 0; i < steps; ++i) {
       auto start = std::chrono::steady_clock::now();
-      engine.enqueue_trace(batches[i], effects[i], 1.0, 1.5).wait();
+      engine.enqueue_trace(batches[i], effects[i], 1.0, 1.5, ladder_options).wait();
       times[i].push_back(
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     }
   std::printf(
       "Effects ladder, %zu rays (2^%d), Heckbert stable float, packed layout, kernel only, "
-      "median of %d interleaved rounds\n",
-      n, log2, repeats);
+      "median of %d interleaved rounds; rays per work-item %s, streaming stores %s\n",
+      n, log2, repeats, rays_per_item == 0 ? "auto" : std::to_string(rays_per_item).c_str(),
+      streaming.c_str());
   std::printf("%-34s %10s %10s %10s %10s\n", "step", "ms", "Mrays/s", "GB/s", "bytes/ray");
   const double base = median(times[0]);
   for (std::size_t i = 0; i < steps; ++i) {

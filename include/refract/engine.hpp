@@ -84,8 +84,9 @@ struct TraceOptions {
   /// but leaves the outputs out of the cache for whoever reads them next. Used only by 8- and
   /// 16-ray work-items compiled by Clang (PoCL and most drivers), on 64-byte aligned outputs.
   enum class Streaming {
-    automatic,  ///< On CPUs where one launch moves more bytes than the device's global cache
-                ///< (not for oct32: measured slower there, docs/benchmark.md).
+    automatic,  ///< On CPUs where one launch moves more than a quarter of the device's global
+                ///< cache, with at most four output arrays, not for oct32 (where they measured
+                ///< slower: docs/benchmark.md).
     always,
     never,
   };
