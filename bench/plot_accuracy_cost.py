@@ -6,6 +6,7 @@ Draws max angle error (radians, log scale) against kernel-only Mrays/s at one ba
 writes a PNG, and prints the same data as a markdown table.
 
     /usr/bin/python3 bench/plot_accuracy_cost.py bench.json -o accuracy_cost.png [--log2 24]
+        [--end-to-end] [--triad rounds|start]
 
 Variants whose max_angle_error is null (a bench built without the exact reference) are listed in
 the table and drawn on a separate strip at the bottom of the plot.
@@ -37,6 +38,8 @@ def load(path, log2, speed_key):
             "speed": speed,
             "fraction": r.get("roofline_fraction" if speed_key == "mrays_per_s"
                               else "end_to_end_roofline_fraction"),
+            "gbytes_per_s": r.get("gbytes_per_s" if speed_key == "mrays_per_s"
+                                  else "end_to_end_gbytes_per_s"),
             "error": r.get("max_angle_error"),
             "error_eps": r.get("max_angle_error_eps"),
         })
@@ -126,6 +129,9 @@ def main():
     p.add_argument("--log2", type=int, default=24, help="batch size, log2 rays (default 24)")
     p.add_argument("--end-to-end", action="store_true",
                    help="use end-to-end Mrays/s instead of kernel-only")
+    p.add_argument("--triad", choices=["rounds", "start"], default="rounds",
+                   help="fraction of the triad measured in the same rounds (default) or at the "
+                        "start of the run (meta.roofline_triad_gbytes_per_s)")
     args = p.parse_args()
     speed_key = "end_to_end_mrays_per_s" if args.end_to_end else "mrays_per_s"
     speed_label = "end-to-end Mrays/s" if args.end_to_end else "kernel-only Mrays/s"
@@ -133,6 +139,11 @@ def main():
     if not rows:
         sys.exit(f"{args.json}: no kernel records at 2^{args.log2} rays "
                  "(run refract-bench with that size in --sizes)")
+    if args.triad == "start":
+        triad = meta.get("roofline_triad_gbytes_per_s")
+        for r in rows:
+            r["fraction"] = (None if not triad or r["gbytes_per_s"] is None
+                             else r["gbytes_per_s"] / triad)
     front = pareto(rows)
     plot(rows, front, meta, args.log2, speed_label, args.output)
     print(markdown(rows, front, args.log2, speed_label))
