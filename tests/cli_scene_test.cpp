@@ -31,14 +31,13 @@
 #include <utility>
 #include <vector>
 
+#include "cli_runner.hpp"
 #include "refract/effects.hpp"
 #include "refract/materials.hpp"
 #include "refract/npy.hpp"
 #include "refract/refract.hpp"
 #include "refract/scene.hpp"
 #include "refract/scene_tracer.hpp"
-
-extern char** environ;
 
 namespace {
 
@@ -50,96 +49,13 @@ using refract::Precision;
 using refract::SceneTracer;
 using refract::TraceOptions;
 using Sides = scene::Scene::Sides;
+using namespace refract_cli_test;
 
-struct CliResult {
-  int exit_code = -1;  ///< The process's exit status, or -signal if it was killed.
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-refract::Engine& engine() {
-  static refract::Engine e;
-  return e;
-}
+/// Runs the CLI in a fresh temporary directory per test (tests/cli_runner.hpp).
+class CliSceneFixture : public CliFixture {};
 
 fs::path sample_path(const std::string& file) {
   return fs::path(REFRACT_TEST_DATA_DIR) / "scenes" / file;
-}
-
-/// Runs the CLI in a fresh temporary directory per test (as tests/cli_test.cpp does).
-class CliSceneFixture : public ::testing::Test {
- protected:
-  void SetUp() override {
-    const char* cli = std::getenv("REFRACT_CLI");
-#ifdef REFRACT_CLI_PATH
-    if (cli == nullptr || *cli == '\0') cli = REFRACT_CLI_PATH;
-#endif
-    if (cli == nullptr || *cli == '\0')
-      GTEST_SKIP() << "REFRACT_CLI is not set: it must name the refract binary";
-    cli_ = cli;
-    ASSERT_TRUE(fs::exists(cli_)) << "REFRACT_CLI=" << cli_ << " does not exist";
-    static std::atomic<int> counter{0};
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = std::string(info->test_suite_name()) + "-" + info->name();
-    std::replace_if(
-        name.begin(), name.end(), [](char c) { return !std::isalnum(c); }, '_');
-    root_ = fs::temp_directory_path() / ("refract-cliscene-" + std::to_string(::getpid()) + "-" +
-                                         std::to_string(counter++) + "-" + name);
-    fs::remove_all(root_);
-    fs::create_directories(root_ / "io");
-    fs::create_directories(root_ / "work");
-    work_ = root_ / "work";
-  }
-  void TearDown() override {
-    std::error_code ignored;
-    if (!root_.empty() && !HasFailure()) fs::remove_all(root_, ignored);
-  }
-
-  /// Runs `refract args...`; stdout and stderr are captured through files outside work_.
-  CliResult run(const std::vector<std::string>& args) {
-    const fs::path out = root_ / "io" / ("stdout" + std::to_string(runs_));
-    const fs::path err = root_ / "io" / ("stderr" + std::to_string(runs_++));
-    std::vector<std::string> argv_strings = {cli_};
-    argv_strings.insert(argv_strings.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& s : argv_strings) argv.push_back(s.data());
-    argv.push_back(nullptr);
-    // posix_spawn rather than fork: this process runs OpenCL threads.
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    pid_t pid = 0;
-    const int spawned = posix_spawn(&pid, cli_.c_str(), &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    CliResult r;
-    if (spawned != 0) {
-      ADD_FAILURE() << "posix_spawn " << cli_ << ": " << std::strerror(spawned);
-      return r;
-    }
-    int status = 0;
-    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-    }
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
-
-  std::string cli_;
-  fs::path root_, work_;
-  int runs_ = 0;
-};
-
-std::string describe(const CliResult& r) {
-  return "exit " + std::to_string(r.exit_code) + "\n--- stdout:\n" + r.out + "--- stderr:\n" +
-         r.err;
 }
 
 // ---- Inputs and expected results ----
@@ -229,30 +145,6 @@ Expected library_trace(const scene::Scene& s, const SceneInputs& in, const Trace
   out.cos_theta_t = e.cos_theta_t;
   tracer.trace(rays, out);
   return e;
-}
-
-/// Checks a file the CLI wrote: dtype, shape and every byte.
-template <class T>
-void expect_npy_equals(const fs::path& file, std::vector<std::size_t> shape,
-                       const std::vector<T>& expected) {
-  SCOPED_TRACE(file.string());
-  ASSERT_TRUE(fs::exists(file));
-  const npy::Array a = npy::read(file);
-  EXPECT_EQ(a.dtype, npy::dtype_of<T>()) << npy::to_string(a.dtype);
-  EXPECT_EQ(a.shape, shape) << npy::format_shape(a.shape);
-  ASSERT_EQ(a.bytes.size(), expected.size() * sizeof(T));
-  if (a.bytes.empty()) return;  // memcmp of null pointers is undefined even for 0 bytes (UBSan)
-  EXPECT_EQ(std::memcmp(a.bytes.data(), expected.data(), a.bytes.size()), 0)
-      << "contents differ from SceneTracer on the same inputs";
-}
-
-template <class T>
-std::vector<T> npy_values(const fs::path& file) {
-  const npy::Array a = npy::read(file);
-  EXPECT_EQ(a.dtype, npy::dtype_of<T>()) << file;
-  std::vector<T> v(a.bytes.size() / sizeof(T));
-  std::memcpy(v.data(), a.bytes.data(), a.bytes.size());
-  return v;
 }
 
 std::set<std::string> files_in(const fs::path& dir) {

@@ -27,10 +27,9 @@
 #include <utility>
 #include <vector>
 
+#include "cli_runner.hpp"
 #include "refract/npy.hpp"
 #include "refract/refract.hpp"
-
-extern char** environ;
 
 namespace {
 
@@ -40,21 +39,7 @@ using refract::Method;
 using refract::Precision;
 using refract::TraceOptions;
 namespace npy = refract::npy;
-
-struct CliResult {
-  int exit_code = -1;  ///< The process's exit status, or -signal if it was killed.
-  std::string out, err;
-};
-
-/// Environment changes for the child: a value sets the variable, nullopt removes it.
-using EnvChanges = std::vector<std::pair<std::string, std::optional<std::string>>>;
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using namespace refract_cli_test;
 
 void write_bytes(const fs::path& p, const std::string& bytes) {
   std::ofstream out(p, std::ios::binary);
@@ -73,11 +58,6 @@ std::string raw_npy(const std::string& dict, const std::string& data) {
   s.push_back(static_cast<char>(header.size() & 0xff));
   s.push_back(static_cast<char>(header.size() >> 8));
   return s + header + data;
-}
-
-refract::Engine& engine() {
-  static refract::Engine e;
-  return e;
 }
 
 /// Rays with everything the status distinguishes: refracted and totally reflected rays from
@@ -141,124 +121,8 @@ Traced<Real> library_trace(const std::vector<Real>& incident, const std::vector<
   return t;
 }
 
-/// Checks a file the CLI wrote: dtype, shape and every byte.
-template <class T>
-void expect_npy_equals(const fs::path& file, std::vector<std::size_t> shape,
-                       const std::vector<T>& expected) {
-  SCOPED_TRACE(file.string());
-  ASSERT_TRUE(fs::exists(file));
-  const npy::Array a = npy::read(file);
-  EXPECT_EQ(a.dtype, npy::dtype_of<T>()) << npy::to_string(a.dtype);
-  EXPECT_EQ(a.shape, shape) << npy::format_shape(a.shape);
-  ASSERT_EQ(a.bytes.size(), expected.size() * sizeof(T));
-  if (a.bytes.empty()) return;  // memcmp of null pointers is undefined even for 0 bytes (UBSan)
-  EXPECT_EQ(std::memcmp(a.bytes.data(), expected.data(), a.bytes.size()), 0)
-      << "contents differ from Engine::trace on the same inputs";
-}
-
-template <class T>
-std::vector<T> npy_values(const fs::path& file) {
-  const npy::Array a = npy::read(file);
-  EXPECT_EQ(a.dtype, npy::dtype_of<T>()) << file;
-  std::vector<T> v(a.bytes.size() / sizeof(T));
-  std::memcpy(v.data(), a.bytes.data(), a.bytes.size());
-  return v;
-}
-
 bool is_empty_dir(const fs::path& p) {
   return fs::is_directory(p) && fs::is_empty(p);
-}
-
-// ---- Fixture: a fresh temporary directory per test, and the CLI runner ----
-
-class CliFixture : public ::testing::Test {
- protected:
-  void SetUp() override {
-    const char* cli = std::getenv("REFRACT_CLI");
-#ifdef REFRACT_CLI_PATH
-    // A build-time default, for runners that do not pass the environment through.
-    if (cli == nullptr || *cli == '\0') cli = REFRACT_CLI_PATH;
-#endif
-    if (cli == nullptr || *cli == '\0')
-      GTEST_SKIP() << "REFRACT_CLI is not set: it must name the refract binary (ctest sets it; "
-                      "by hand: REFRACT_CLI=build/refract ./tests/refract_tests)";
-    cli_ = cli;
-    ASSERT_TRUE(fs::exists(cli_)) << "REFRACT_CLI=" << cli_ << " does not exist";
-    static std::atomic<int> counter{0};
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = std::string(info->test_suite_name()) + "-" + info->name();
-    std::replace_if(
-        name.begin(), name.end(), [](char c) { return !std::isalnum(c); }, '_');
-    root_ = fs::temp_directory_path() / ("refract-cli-" + std::to_string(::getpid()) + "-" +
-                                         std::to_string(counter++) + "-" + name);
-    fs::remove_all(root_);
-    fs::create_directories(root_ / "io");
-    fs::create_directories(root_ / "work");
-    work_ = root_ / "work";
-  }
-  void TearDown() override {
-    std::error_code ignored;
-    if (!root_.empty() && !HasFailure()) fs::remove_all(root_, ignored);
-  }
-
-  /// Runs `refract args...`; stdout and stderr are captured through files outside work_.
-  CliResult run(const std::vector<std::string>& args, const EnvChanges& env = {},
-                const fs::path& cwd = {}) {
-    const fs::path out = root_ / "io" / ("stdout" + std::to_string(runs_));
-    const fs::path err = root_ / "io" / ("stderr" + std::to_string(runs_++));
-
-    std::vector<std::string> env_strings;
-    for (char** e = environ; *e != nullptr; ++e) {
-      const std::string entry = *e;
-      const std::string key = entry.substr(0, entry.find('='));
-      if (std::none_of(env.begin(), env.end(), [&](const auto& c) { return c.first == key; }))
-        env_strings.push_back(entry);
-    }
-    for (const auto& [key, value] : env)
-      if (value) env_strings.push_back(key + "=" + *value);
-    std::vector<char*> envp;
-    for (std::string& s : env_strings) envp.push_back(s.data());
-    envp.push_back(nullptr);
-
-    std::vector<std::string> argv_strings = {cli_};
-    argv_strings.insert(argv_strings.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& s : argv_strings) argv.push_back(s.data());
-    argv.push_back(nullptr);
-
-    // posix_spawn rather than fork: this process runs OpenCL threads, and a forked child of a
-    // multithreaded process may only call async-signal-safe functions.
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (!cwd.empty()) posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
-    pid_t pid = 0;
-    const int spawned =
-        posix_spawn(&pid, cli_.c_str(), &actions, nullptr, argv.data(), envp.data());
-    posix_spawn_file_actions_destroy(&actions);
-    CliResult r;
-    if (spawned != 0) {
-      ADD_FAILURE() << "posix_spawn " << cli_ << ": " << std::strerror(spawned);
-      return r;
-    }
-    int status = 0;
-    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-    }
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
-
-  std::string cli_;
-  fs::path root_, work_;
-  int runs_ = 0;
-};
-
-std::string describe(const CliResult& r) {
-  return "exit " + std::to_string(r.exit_code) + "\n--- stdout:\n" + r.out + "--- stderr:\n" +
-         r.err;
 }
 
 // ---- Good runs ----
