@@ -202,6 +202,75 @@ __kernel void user(__global const float* i, __global const float* n, __global fl
   }
 }
 
+// The wide lane sets are part of the embeddable text too: a user's kernel refracting 16 rays per
+// work-item in float16 lanes (planar arrays) matches the library's 16-lane batch kernel bit for
+// bit.
+TEST(Interop, SixteenLaneDeviceFunctionsInAUsersKernel) {
+  Engine engine;
+  std::string source = device_functions_source() + R"(
+__kernel void user16(__global const float* i, __global const float* n, __global float* t,
+                     __global int* tir, uint count, float eta_i, float eta_t) {
+  size_t k = 16 * get_global_id(0);
+  vec3_x16 vi = make_vec3_x16(vload16(0, i + k), vload16(0, i + count + k),
+                              vload16(0, i + 2 * count + k));
+  vec3_x16 vn = make_vec3_x16(vload16(0, n + k), vload16(0, n + count + k),
+                              vload16(0, n + 2 * count + k));
+  vec3_x16 out;
+  int16 m = refract_heckbert_stable_x16(vi, vn, (float16)(eta_i), (float16)(eta_t), &out);
+  vstore16(m, 0, tir + k);
+  vstore16(out.x, 0, t + k);
+  vstore16(out.y, 0, t + count + k);
+  vstore16(out.z, 0, t + 2 * count + k);
+})";
+  cl::Program program(engine.context(), source);
+  program.build("-cl-std=CL1.2");
+  const std::size_t count = 512;
+  std::mt19937_64 rng(test_seed(47));
+  Rays rays;
+  for (std::size_t k = 0; k < count; ++k) {
+    Vec3<double> nn = random_unit(rng), ii = random_unit(rng);
+    if (dot(ii, nn) > 0) ii = -ii;  // entering: N oriented against I, as the functions want
+    rays.push(ii, nn);
+  }
+  rays = rays.rounded_to_float();
+  std::vector<float> pi(3 * count), pn(3 * count);  // planar: x plane, y plane, z plane
+  for (std::size_t k = 0; k < count; ++k)
+    for (int c = 0; c < 3; ++c) {
+      pi[c * count + k] = static_cast<float>(rays.incident[3 * k + c]);
+      pn[c * count + k] = static_cast<float>(rays.normal[3 * k + c]);
+    }
+  const cl::Context& ctx = engine.context();
+  cl::Buffer bi(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, pi.size() * 4, pi.data());
+  cl::Buffer bn(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, pn.size() * 4, pn.data());
+  std::vector<float> poison(3 * count, std::nanf(""));
+  cl::Buffer bt(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, poison.size() * 4, poison.data());
+  cl::Buffer btir(ctx, CL_MEM_WRITE_ONLY, count * 4);
+  cl::Kernel k(program, "user16");
+  k.setArg(0, bi);
+  k.setArg(1, bn);
+  k.setArg(2, bt);
+  k.setArg(3, btir);
+  k.setArg(4, static_cast<cl_uint>(count));
+  k.setArg(5, 1.0f);
+  k.setArg(6, 1.5f);
+  engine.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(count / 16));
+  std::vector<float> t(3 * count);
+  std::vector<int> tir(count);
+  engine.queue().enqueueReadBuffer(bt, CL_TRUE, 0, t.size() * 4, t.data());
+  engine.queue().enqueueReadBuffer(btir, CL_TRUE, 0, tir.size() * 4, tir.data());
+  RunSpec spec;
+  spec.options.rays_per_item = 16;
+  spec.layout = Layout::planar;
+  spec.path = Path::device_buffers;
+  Results lib = run(engine, rays, 1.0, 1.5, spec);
+  for (std::size_t r = 0; r < count; ++r) {
+    ASSERT_EQ(tir[r], 0) << "ray " << r << ": air -> glass cannot totally reflect";
+    for (int c = 0; c < 3; ++c)
+      ASSERT_EQ(double(t[c * count + r]), lib.transmitted[3 * r + c])
+          << "ray " << r << " component " << c;
+  }
+}
+
 // Host batches larger than one launch stream through in chunks; through the copy path (device
 // memory of its own) the next chunk uploads while the current one computes. Identical results.
 TEST(Streaming, ChunkedCopyPathEqualsOneBigBatch) {
