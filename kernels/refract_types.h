@@ -71,6 +71,7 @@ typedef int mask1;
 
 #ifdef REFRACT_STORAGE_DOUBLE
 typedef double store_t;
+typedef double4 store_t4;
 typedef double8 store_t8;
 typedef double16 store_t16;
 #define convert_store4(x) convert_double4(x)
@@ -78,6 +79,7 @@ typedef double16 store_t16;
 #define convert_store16(x) convert_double16(x)
 #else
 typedef float store_t;
+typedef float4 store_t4;
 typedef float8 store_t8;
 typedef float16 store_t16;
 #define convert_store4(x) convert_float4(x)

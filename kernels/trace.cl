@@ -34,21 +34,20 @@
 #if REFRACT_LAYOUT == REFRACT_LAYOUT_HALF
 typedef half vec_store_t;  // storage only: loaded with vload_half, no cl_khr_fp16 needed
 typedef float scalar_t;
-#define convert_scalar4(x) convert_float4(x)
 #elif REFRACT_LAYOUT == REFRACT_LAYOUT_OCT32
 typedef uint vec_store_t;
 typedef float scalar_t;
-#define convert_scalar4(x) convert_float4(x)
 #else
 typedef store_t vec_store_t;
 typedef store_t scalar_t;
-#define convert_scalar4(x) convert_store4(x)
 #endif
 
 #if REFRACT_LAYOUT == REFRACT_LAYOUT_HALF || REFRACT_LAYOUT == REFRACT_LAYOUT_OCT32
+typedef float4 scalar_t4;
 typedef float8 scalar_t8;
 typedef float16 scalar_t16;
 #else
+typedef store_t4 scalar_t4;
 typedef store_t8 scalar_t8;
 typedef store_t16 scalar_t16;
 #endif
@@ -150,12 +149,12 @@ inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stri
 #endif
 }
 
-// ---- Loads and stores of 8 or 16 consecutive rays (lane sets 8 and 16) ----
+// ---- Loads and stores of 4, 8 or 16 consecutive rays (the work-item's lane set) ----
 // Planar and octahedral rays load straight into lanes; interleaved layouts load 3 (4 for xyzw)
 // wide vectors and shuffle them into lanes. On PoCL (AVX-512) 16 lanes are the fastest, except
 // for xyzw, whose 16-lane transpose (a vector literal) is slower than its 8-lane shuffles
 // (docs/benchmark.md, "Rays per work-item").
-#if REFRACT_RAYS_PER_ITEM == 8 || REFRACT_RAYS_PER_ITEM == 16
+#if REFRACT_RAYS_PER_ITEM >= 4
 #define WIDE REFRACT_RAYS_PER_ITEM
 #define real_w REFRACT_PASTE(real, WIDE)
 #define vec3_w REFRACT_PASTE(vec3_x, WIDE)
@@ -228,7 +227,9 @@ inline void store_packed8(__global vec_store_t* q, real8 x, real8 y, real8 z, in
 // Interleaved rays: the wide loads hold x0 y0 z0 x1 y1 z1 ... (w = 0 padding for xyzw); the
 // swizzles below pick each component's lanes, and the stores put them back.
 inline vec3_w load_rays_w(__global const vec_store_t* p, ulong first, ulong plane_stride) {
-#if REFRACT_LAYOUT == REFRACT_LAYOUT_PLANAR
+#if WIDE == 4
+  return load_rays_x4(p, first, plane_stride);
+#elif REFRACT_LAYOUT == REFRACT_LAYOUT_PLANAR
   return make_vec3_w(LOADW(0, p + first), LOADW(0, p + plane_stride + first),
                      LOADW(0, p + 2 * plane_stride + first));
 #elif REFRACT_LAYOUT == REFRACT_LAYOUT_OCT32
@@ -262,7 +263,9 @@ inline vec3_w load_rays_w(__global const vec_store_t* p, ulong first, ulong plan
 
 inline void store_rays_w(__global vec_store_t* p, ulong first, ulong plane_stride, vec3_w v,
                          int stream) {
-#if REFRACT_LAYOUT == REFRACT_LAYOUT_PLANAR
+#if WIDE == 4
+  store_rays_x4(p, first, plane_stride, v);  // 4 lanes never stream (16-byte stores: slower)
+#elif REFRACT_LAYOUT == REFRACT_LAYOUT_PLANAR
   STOREW(v.x, 0, p + first);
   STOREW(v.y, 0, p + plane_stride + first);
   STOREW(v.z, 0, p + 2 * plane_stride + first);
@@ -419,34 +422,7 @@ inline void store_x1(REFRACT_OUTPUT_PARAMS, ulong k, ulong plane_stride, ray_res
 #endif
 }
 
-inline void store_x4(REFRACT_OUTPUT_PARAMS, ulong first, ulong plane_stride, ray_result_x4 o) {
-#ifdef REFRACT_WRITE_TRANSMITTED
-  store_rays_x4(transmitted, first, plane_stride, o.transmitted);
-#endif
-#ifdef REFRACT_WRITE_REFLECTED
-  store_rays_x4(reflected, first, plane_stride, o.reflected);
-#endif
-#ifdef REFRACT_WRITE_STATUS
-  vstore4(convert_uchar4(o.status), 0, status + first);
-#endif
-#ifdef REFRACT_WRITE_REFLECTANCE
-  vstore4(convert_scalar4(o.reflectance), 0, reflectance + first);
-#endif
-#ifdef REFRACT_WRITE_REFLECTANCE_S
-  vstore4(convert_scalar4(o.reflectance_s), 0, reflectance_s + first);
-#endif
-#ifdef REFRACT_WRITE_REFLECTANCE_P
-  vstore4(convert_scalar4(o.reflectance_p), 0, reflectance_p + first);
-#endif
-#ifdef REFRACT_WRITE_ETA
-  vstore4(convert_scalar4(o.eta), 0, eta_out + first);
-#endif
-#ifdef REFRACT_WRITE_COS_THETA_T
-  vstore4(convert_scalar4(o.cos_theta_t), 0, cos_theta_t + first);
-#endif
-}
-
-#if REFRACT_RAYS_PER_ITEM == 8 || REFRACT_RAYS_PER_ITEM == 16
+#if REFRACT_RAYS_PER_ITEM >= 4
 #if REFRACT_LAYOUT == REFRACT_LAYOUT_HALF || REFRACT_LAYOUT == REFRACT_LAYOUT_OCT32
 #define convert_scalar_w(x) convert_float_w(x)
 #else
@@ -513,8 +489,8 @@ __kernel void refract_batch(__global const vec_store_t* incident, ulong incident
                             __global const int* interface_index, ulong interface_index_offset,
                             __global const real* interfaces, uint interface_count, ulong count,
                             ulong plane_stride, real eta1, real eta2, uint stream_outputs) {
-  // Offsets are in rays. Pointers of outputs not written may be NULL: offsetting them is harmless
-  // since they are never dereferenced.
+  // Offsets are in rays. Pointers of outputs not written are NULL with offset 0 (never
+  // dereferenced).
   incident += RAY_ELEMENTS * incident_offset;
   normal += RAY_ELEMENTS * normal_offset;
   transmitted += RAY_ELEMENTS * transmitted_offset;
@@ -538,37 +514,18 @@ __kernel void refract_batch(__global const vec_store_t* incident, ulong incident
   ulong first = PER_ITEM * (ulong)get_global_id(0);
 #if PER_ITEM >= 8
   // Streaming stores where the host asks for them (a batch larger than the cache) and every
-  // output this build writes starts on a 64-byte boundary: each wide store then covers whole
-  // aligned vectors. The test is the same for every work-item.
-#define REFRACT_ALIGNED(p) ((((ulong)(p)) & 63ul) == 0)
-  int stream = stream_outputs != 0;
+  // output starts on a 64-byte boundary, so that each wide store covers whole aligned vectors.
+  // Outputs not written are NULL with offset 0 (the host passes 0 for them): OR-ing all the
+  // addresses tests exactly those written. The test is the same for every work-item.
+  const ulong output_addresses = (ulong)transmitted | (ulong)reflected | (ulong)status |
+                                 (ulong)reflectance | (ulong)reflectance_s |
+                                 (ulong)reflectance_p | (ulong)eta_out | (ulong)cos_theta_t;
+  int stream = stream_outputs != 0 && (output_addresses & 63ul) == 0;
 #if REFRACT_LAYOUT == REFRACT_LAYOUT_PLANAR
   stream &= ((plane_stride * sizeof(vec_store_t)) & 63ul) == 0;
 #endif
-#ifdef REFRACT_WRITE_TRANSMITTED
-  stream &= REFRACT_ALIGNED(transmitted);
-#endif
-#ifdef REFRACT_WRITE_REFLECTED
-  stream &= REFRACT_ALIGNED(reflected);
-#endif
-#ifdef REFRACT_WRITE_STATUS
-  stream &= REFRACT_ALIGNED(status);
-#endif
-#ifdef REFRACT_WRITE_REFLECTANCE
-  stream &= REFRACT_ALIGNED(reflectance);
-#endif
-#ifdef REFRACT_WRITE_REFLECTANCE_S
-  stream &= REFRACT_ALIGNED(reflectance_s);
-#endif
-#ifdef REFRACT_WRITE_REFLECTANCE_P
-  stream &= REFRACT_ALIGNED(reflectance_p);
-#endif
-#ifdef REFRACT_WRITE_ETA
-  stream &= REFRACT_ALIGNED(eta_out);
-#endif
-#ifdef REFRACT_WRITE_COS_THETA_T
-  stream &= REFRACT_ALIGNED(cos_theta_t);
-#endif
+#else
+  const int stream = 0;
 #endif
   if (first + PER_ITEM <= count) {
     real_p e1 = (real_p)(eta1), e2 = (real_p)(eta2);
@@ -584,16 +541,10 @@ __kernel void refract_batch(__global const vec_store_t* incident, ulong incident
     e2 = REFRACT_PASTE(vload, PER_ITEM)(0, a2);
     bad = REFRACT_PASTE(int_mask, PER_ITEM)(REFRACT_PASTE(vload, PER_ITEM)(0, b));
 #endif
-#if PER_ITEM == 4
-    ray_result_x4 o = trace_rays_x4(load_rays_x4(incident, first, plane_stride),
-                                    load_rays_x4(normal, first, plane_stride), e1, e2, bad);
-    store_x4(REFRACT_OUTPUT_ARGS, first, plane_stride, o);
-#else
     REFRACT_PASTE(ray_result_x, PER_ITEM) o = REFRACT_PASTE(trace_rays_x, PER_ITEM)(
         load_rays_w(incident, first, plane_stride), load_rays_w(normal, first, plane_stride), e1,
         e2, bad);
     store_w(REFRACT_OUTPUT_ARGS, first, plane_stride, o, stream);
-#endif
   } else {
     // The last work-item takes the rays left over, one at a time.
     for (ulong k = first; k < count; ++k)

@@ -1,7 +1,6 @@
 // refract: launches kernels/trace.cl (the batch kernel) for host arrays and device buffers.
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstring>
 #include <limits>
 
@@ -73,8 +72,9 @@ bool streaming_stores(const DeviceInfo& device, const KernelConfig& c, const Dev
   // oct32 is bound by its encoding, not by memory: streaming stores measured 0.67x there.
   if (c.layout == Layout::oct32) return false;
   // With more than four output arrays streaming stores collapsed (the effects ladder's
-  // polarised step: 4.3x slower than ordinary stores), presumably out of write-combining
-  // buffers; up to four (T, R, status, reflectance) they gain 10-65 % (docs/benchmark.md).
+  // polarised step: 3.8x slower than ordinary stores), presumably out of write-combining
+  // buffers; up to four (T, R, status, reflectance) they gained 10-32 % there
+  // (docs/benchmark.md).
   const Outputs& o = c.outputs;
   const int arrays = o.transmitted + o.reflected + o.status + o.reflectance + o.reflectance_s +
                      o.reflectance_p + o.eta + o.cos_theta_t;
@@ -98,7 +98,8 @@ void set_kernel_args(Engine::Impl::PooledKernel& k, const DeviceBatch& b, const 
   cl_uint a = 0;
   auto view_arg = [&](const BufferView& v) {
     k.set(a++, v.buffer);
-    k.set(a++, static_cast<cl_ulong>(v.offset));
+    // 0 for an absent buffer: the kernel's alignment test ORs every output address.
+    k.set(a++, static_cast<cl_ulong>(v.buffer() != nullptr ? v.offset : 0));
   };
   for (const BufferView* v : {&b.incident, &b.normal, &b.transmitted, &b.reflected, &b.status,
                               &b.reflectance, &b.reflectance_s, &b.reflectance_p, &b.eta,
