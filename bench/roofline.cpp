@@ -13,10 +13,10 @@
 namespace refract_bench {
 
 namespace {
-
 constexpr std::size_t kArrayBytes = RooflineProbe::array_bytes;
+}  // namespace
 
-Record roofline_record(const char* name, const char* when, int threads, double bytes,
+Record roofline_record(const std::string& name, const char* when, int threads, double bytes,
                        const Summary& s) {
   Record r;
   r["kind"] = "roofline";
@@ -33,8 +33,6 @@ Record roofline_record(const char* name, const char* when, int threads, double b
   r["gbytes_per_s_best"] = bytes / s.min / 1e9;
   return r;
 }
-
-}  // namespace
 
 RooflineProbe::RooflineProbe(refract::Engine& engine)
     : engine_(engine), a_(kArrayBytes), b_(kArrayBytes), c_(kArrayBytes) {

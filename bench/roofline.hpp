@@ -5,10 +5,13 @@
 // Every throughput figure of the bench is also printed as a fraction of the all-core triad.
 #pragma once
 
+#include <string>
+
 #include "memory.hpp"
 #include "options.hpp"
 #include "refract/engine.hpp"
 #include "report.hpp"
+#include "stats.hpp"
 
 namespace refract_bench {
 
@@ -41,6 +44,11 @@ class RooflineProbe {
   cl::Buffer da_, db_, dc_;
   cl::Kernel copy_, triad_;
 };
+
+/// The record of one roofline pass (`kind` "roofline"): `threads` 0 for the OpenCL kernels,
+/// `bytes` read + written per pass, the pass times in `s`.
+Record roofline_record(const std::string& name, const char* when, int threads, double bytes,
+                       const Summary& s);
 
 /// Measures the roofline (`when` labels the records: "start" or "end").
 Roofline measure_roofline(RooflineProbe& probe, const Options& options, Report& report,

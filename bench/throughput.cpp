@@ -165,6 +165,8 @@ class SizeRun {
   Check check_host(const GroupKey& data, const Group& g, const std::byte* t, const std::byte* r,
                    const std::uint8_t* s) const;
   void poison_host(const GroupKey& data, std::byte* t, std::byte* r, std::uint8_t* s) const;
+  /// A competitor that writes the host output arrays `out`: poison them, check them.
+  void attach_host_checks(Competitor& c, const Group& g, Outputs& out);
   void measure(std::vector<Competitor>& competitors);
   void record(const std::vector<Competitor>& competitors);
   void print_size_summary();
@@ -257,6 +259,17 @@ void SizeRun::poison_host(const GroupKey& data, std::byte* t, std::byte* r, std:
     data.layout->store(r, n_, k, {nan, nan, nan}, data.storage);
     s[k] = 255;
   }
+}
+
+void SizeRun::attach_host_checks(Competitor& c, const Group& g, Outputs& out) {
+  GroupKey data = g.key;
+  c.poison = [this, data, &out] {
+    poison_host(data, out.transmitted.data(), out.reflected.data(), out.status.as<std::uint8_t>());
+  };
+  c.check = [this, data, &g, &out] {
+    return check_host(data, g, out.transmitted.data(), out.reflected.data(),
+                      out.status.as<std::uint8_t>());
+  };
 }
 
 refract::DeviceBatch device_batch(const LayoutSpec& layout, std::size_t n, const cl::Buffer& i,
@@ -384,14 +397,7 @@ Competitor SizeRun::end_to_end_competitor(const Variant& v, Group& g, Outputs& o
       q.finish();
     };
   }
-  GroupKey data = g.key;
-  c.poison = [this, data, &out] {
-    poison_host(data, out.transmitted.data(), out.reflected.data(), out.status.as<std::uint8_t>());
-  };
-  c.check = [this, data, &g, &out] {
-    return check_host(data, g, out.transmitted.data(), out.reflected.data(),
-                      out.status.as<std::uint8_t>());
-  };
+  attach_host_checks(c, g, out);
   return c;
 }
 
@@ -408,14 +414,7 @@ Competitor SizeRun::peer_competitor(const Peer& p, Group& g, Outputs& out) {
     loop(g.incident.as<const float>(), g.normal.as<const float>(), n, eta,
          out.transmitted.as<float>(), out.reflected.as<float>(), out.status.as<std::uint8_t>());
   };
-  GroupKey data = g.key;
-  c.poison = [this, data, &out] {
-    poison_host(data, out.transmitted.data(), out.reflected.data(), out.status.as<std::uint8_t>());
-  };
-  c.check = [this, data, &g, &out] {
-    return check_host(data, g, out.transmitted.data(), out.reflected.data(),
-                      out.status.as<std::uint8_t>());
-  };
+  attach_host_checks(c, g, out);
   return c;
 }
 
@@ -524,21 +523,9 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
     const bool triad = c.peer == "host_triad";
     const double bytes = triad ? RooflineProbe::triad_bytes : RooflineProbe::copy_bytes;
     Summary s = summarize(c.samples);
-    Record r;
-    r["kind"] = "roofline";
-    r["name"] = c.peer;
-    r["when"] = "interleaved";
-    r["threads"] = triad ? omp_get_max_threads() : 0;
-    r["array_bytes"] = RooflineProbe::array_bytes;
-    r["bytes_per_pass"] = bytes;
+    Record r = roofline_record(c.peer, "interleaved", triad ? omp_get_max_threads() : 0, bytes, s);
     r["n_rays"] = n_;  // the batch size whose rounds it ran in
     r["log2_rays"] = log2_;
-    r["seconds"] = s.median;
-    r["seconds_min"] = s.min;
-    r["seconds_max"] = s.max;
-    r["samples"] = s.samples;
-    r["gbytes_per_s"] = bytes / s.median / 1e9;
-    r["gbytes_per_s_best"] = bytes / s.min / 1e9;
     (triad ? phase_triad_gbs_ : phase_copy_gbs_) = bytes / s.median / 1e9;
     report_.add(r);
   }
