@@ -46,15 +46,18 @@
 #define REFRACT_WRITES(NAME) ((REFRACT_OUTPUT_MASK >> REFRACT_OUTPUT_BIT_##NAME) & 1)
 
 // One output's store, by KIND: directions in the layout's encoding, scalars and bytes as arrays.
-#define REFRACT_STORE_VECTOR(p, v) REFRACT_FN(store_rays)(p, first, plane_stride, v, stream)
+#define REFRACT_STORE_VECTOR(p, v) REFRACT_FN(store_rays)(p, first, plane_stride, v, store_kind)
 #define REFRACT_STORE_SCALAR(p, v) PUT_V(scalar_t, convert_scalar_v(v), p + first)
 #define REFRACT_STORE_BYTE(p, v) PUT_V(uchar, refract_convert_uchar_v(v), p + first)
 #define REFRACT_STORE(name, NAME, KIND, DEFAULT) \
   if (REFRACT_WRITES(NAME)) REFRACT_STORE_##KIND(name, o.name);
 
-// Rays first .. first + REFRACT_LANES - 1 of every output this build writes. stream: streaming
-// stores (PUT, vector_io.cl); the kernel passes 0 for one ray and for 4 lanes.
-inline void REFRACT_FN(store_outputs)(REFRACT_OUTPUT_PARAMS ulong first, ulong plane_stride,
-                                      REFRACT_FN(ray_result) o, int stream) {
+// Rays first .. first + REFRACT_LANES - 1 of every output this build writes. store_kind:
+// REFRACT_STORE_UNALIGNED, _ALIGNED or _STREAMING (PUT, vector_io.cl); the kernel passes
+// unaligned for one ray and for 4 lanes.
+inline REFRACT_ALWAYS_INLINE void REFRACT_FN(store_outputs)(REFRACT_OUTPUT_PARAMS ulong first,
+                                                             ulong plane_stride,
+                                                             REFRACT_FN(ray_result) o,
+                                                             int store_kind) {
   REFRACT_OUTPUTS(REFRACT_STORE)
 }

@@ -22,9 +22,10 @@
 //   convert_scalar_v(x)       refract_real_v -> the lanes of scalar_t
 //   RAY_ELEMENTS              elements of a direction buffer from one ray to the next
 //   REFRACT_LAYOUT_ALIGNED(plane_stride)  whether 64-byte aligned buffers keep every wide store
-//                             on whole 64-byte lines (a condition of the streaming stores)
+//                             on whole 64-byte lines (a condition of the aligned and streaming
+//                             stores)
 //   REFRACT_FN(load_rays)(p, first, plane_stride),
-//   REFRACT_FN(store_rays)(p, first, plane_stride, v, stream)
+//   REFRACT_FN(store_rays)(p, first, plane_stride, v, store_kind)
 //                             rays first .. first + REFRACT_LANES - 1 of a direction buffer
 // Build options (KernelConfig::build_options, src/engine/kernel_config.cpp), one per concept, each
 // always defined. They are compile-time constants: an `if` on one compiles only the branch this
@@ -38,7 +39,13 @@
 //   REFRACT_FAST, REFRACT_COMPUTE_DOUBLE, REFRACT_STORAGE_DOUBLE  the precision tier
 //                          (refract_types.h)
 // Argument stream_outputs (set per launch, TraceOptions::streaming): 8- and 16-ray work-items
-// write their outputs with streaming stores where every output is 64-byte aligned.
+// write their outputs with streaming stores where every output is 64-byte aligned (and with
+// ordinary whole-vector stores there otherwise; vector_io.cl, REFRACT_STORE_*).
+
+// Whether every ray sees the kernel's eta1 and eta2 (one interface, no dispersion): then the
+// formula's index terms are computed from the arguments, once for each side of the surface (work
+// the compiler hoists out of PoCL's loop over the work-items), not per ray.
+#define REFRACT_SHARED_INDICES (REFRACT_INDICES == REFRACT_INDICES_ARGUMENTS)
 
 // One ray: indices, load, trace, store. The whole of a one-ray build, and the tail of the others
 // (which never streams).
@@ -48,9 +55,11 @@ inline void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_real* inter
   refract_real e1, e2;
   int bad = ray_indices(k, interface_index, wavelength, interfaces, interface_count, eta1, eta2,
                         &e1, &e2);
-  ray_result_x1 o = trace_rays_x1(load_rays_x1(incident, k, plane_stride),
-                                  load_rays_x1(normal, k, plane_stride), e1, e2, bad);
-  store_outputs_x1(REFRACT_OUTPUT_ARGS k, plane_stride, o, 0);
+  ray_result_x1 o = trace_rays_x1(
+      load_rays_x1(incident, k, plane_stride), load_rays_x1(normal, k, plane_stride), e1, e2, bad,
+      REFRACT_SHARED_INDICES, REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta1, eta2),
+      REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta2, eta1));
+  store_outputs_x1(REFRACT_OUTPUT_ARGS k, plane_stride, o, REFRACT_STORE_UNALIGNED);
 }
 
 #define REFRACT_OR_ADDRESS(name, NAME, KIND, DEFAULT) | (ulong)name
@@ -71,16 +80,16 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
   } else {
     // REFRACT_RAYS_PER_ITEM consecutive rays per work-item, one per SIMD lane.
     ulong first = REFRACT_RAYS_PER_ITEM * (ulong)get_global_id(0);
-    int stream = 0;
+    int store_kind = REFRACT_STORE_UNALIGNED;
     if (REFRACT_RAYS_PER_ITEM >= 8) {
-      // Streaming stores where the host asks for them (a batch larger than the cache) and every
-      // output starts on a 64-byte boundary, so that each wide store covers whole aligned
-      // vectors. Outputs not written are NULL with offset 0 (the host passes 0 for them): OR-ing
-      // all the addresses tests exactly those written. The test is the same for every work-item.
-      // 4 lanes never stream (16-byte stores: slower).
+      // Whole-vector stores where every output starts on a 64-byte boundary, so that each wide
+      // store covers whole aligned vectors; streaming ones where the host also asks for them
+      // (TraceOptions::streaming). Outputs not written are NULL with offset 0 (the host passes 0
+      // for them): OR-ing all the addresses tests exactly those written. The test is the same
+      // for every work-item. 4 lanes store unaligned (16-byte streaming stores: slower).
       const ulong output_addresses = 0 REFRACT_OUTPUTS(REFRACT_OR_ADDRESS);
-      stream = stream_outputs != 0 && (output_addresses & 63ul) == 0;
-      stream &= REFRACT_LAYOUT_ALIGNED(plane_stride);
+      if ((output_addresses & 63ul) == 0 && REFRACT_LAYOUT_ALIGNED(plane_stride))
+        store_kind = stream_outputs != 0 ? REFRACT_STORE_STREAMING : REFRACT_STORE_ALIGNED;
     }
     if (first + REFRACT_RAYS_PER_ITEM <= count) {
       refract_real_v e1 = (refract_real_v)(eta1), e2 = (refract_real_v)(eta2);
@@ -98,10 +107,12 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
         e2 = refract_vload_v(0, a2);
         bad = refract_int_mask_v(refract_vload_v(0, b));
       }
-      REFRACT_FN(ray_result) o =
-          REFRACT_FN(trace_rays)(REFRACT_FN(load_rays)(incident, first, plane_stride),
-                                 REFRACT_FN(load_rays)(normal, first, plane_stride), e1, e2, bad);
-      REFRACT_FN(store_outputs)(REFRACT_OUTPUT_ARGS first, plane_stride, o, stream);
+      REFRACT_FN(ray_result) o = REFRACT_FN(trace_rays)(
+          REFRACT_FN(load_rays)(incident, first, plane_stride),
+          REFRACT_FN(load_rays)(normal, first, plane_stride), e1, e2, bad, REFRACT_SHARED_INDICES,
+          REFRACT_METHOD(_index_terms)((refract_real_v)(eta1), (refract_real_v)(eta2)),
+          REFRACT_METHOD(_index_terms)((refract_real_v)(eta2), (refract_real_v)(eta1)));
+      REFRACT_FN(store_outputs)(REFRACT_OUTPUT_ARGS first, plane_stride, o, store_kind);
     } else {
       // The last work-item takes the rays left over, one at a time.
       for (ulong k = first; k < count; ++k)

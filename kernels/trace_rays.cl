@@ -23,11 +23,20 @@ typedef struct {
   REFRACT_OUTPUTS(REFRACT_RESULT_MEMBER)
 } REFRACT_FN(ray_result);
 
+// The formula's own names: REFRACT_METHOD(_terms) is e.g. refract_heckbert_stable_terms_x16.
+#undef REFRACT_METHOD
+#define REFRACT_METHOD(suffix) REFRACT_FN(REFRACT_PASTE(REFRACT_METHOD_NAME, suffix))
+
 // eta1: index on the side N points into; eta2: the other side (per lane). `invalid` marks lanes
-// already known to be invalid (e.g. an interface index out of range).
+// already known to be invalid (e.g. an interface index out of range). Where `shared_indices` (a
+// compile-time constant) is set, every lane has the same eta1 and eta2, and `terms_entering` and
+// `terms_leaving` hold the formula's index terms for (eta1, eta2) and (eta2, eta1): each lane
+// takes the one of its side, and no index is divided per ray. Otherwise they are not read.
 inline REFRACT_FN(ray_result)
     REFRACT_FN(trace_rays)(refract_vec3_v i, refract_vec3_v n, refract_real_v eta1,
-                           refract_real_v eta2, refract_mask_v invalid) {
+                           refract_real_v eta2, refract_mask_v invalid, int shared_indices,
+                           REFRACT_METHOD(_terms) terms_entering,
+                           REFRACT_METHOD(_terms) terms_leaving) {
   REFRACT_FN(ray_result) o;
   invalid |= REFRACT_FN(refract_nonfinite3)(i) | REFRACT_FN(refract_nonfinite3)(n) |
              REFRACT_FN(refract_is_zero3)(i) | REFRACT_FN(refract_is_zero3)(n);
@@ -39,8 +48,11 @@ inline REFRACT_FN(ray_result)
   refract_vec3_v zero =
       REFRACT_FN(refract_make_vec3)((refract_real_v)(0), (refract_real_v)(0), (refract_real_v)(0));
   refract_vec3_v refracted;
+  REFRACT_METHOD(_terms)
+  terms = shared_indices ? REFRACT_METHOD(_select_terms)(terms_entering, terms_leaving, leaving)
+                         : REFRACT_METHOD(_index_terms)(eta_i, eta_t);
   refract_mask_v total_internal_reflection =
-      REFRACT_FN(REFRACT_METHOD_NAME)(i, n_oriented, eta_i, eta_t, &refracted);
+      REFRACT_METHOD(_with_terms)(i, n_oriented, terms, &refracted);
   // Proved impossible by the effect analysis for every ray the scene allows.
   if (REFRACT_NO_TIR) total_internal_reflection = (refract_mask_v)(0);
   refract_vec3_v reflected = REFRACT_METHOD_WHITTED

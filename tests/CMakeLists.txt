@@ -5,9 +5,11 @@ include(GoogleTest)
 # one executable each (refract_<module>_tests), with tests/support shared by them.
 #
 # Paths the tests need are compiled in (gtest_discover_tests cannot pass a list of environment
-# variables). PoCL's kernel cache goes inside the build tree: tests never touch ~/.cache.
+# variables). PoCL's kernel cache and refract's own (the streaming calibration) go inside the
+# build tree: tests never touch ~/.cache.
 set(REFRACT_TEST_DEFINITIONS REFRACT_CLI_PATH="$<TARGET_FILE:refract_cli>"
                              REFRACT_POCL_CACHE_DIR="${PROJECT_BINARY_DIR}/pocl-cache"
+                             REFRACT_TEST_CACHE_DIR="${PROJECT_BINARY_DIR}/refract-cache"
                              REFRACT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 set(REFRACT_TEST_ENV "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl-cache")
 

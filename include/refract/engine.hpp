@@ -47,13 +47,34 @@ struct TraceOptions {
   /// but leaves the outputs out of the cache for whoever reads them next. Used only by 8- and
   /// 16-ray work-items compiled by Clang (PoCL and most drivers), on 64-byte aligned outputs.
   enum class Streaming {
-    automatic,  ///< On CPUs where one launch moves more than a quarter of the device's global
-                ///< cache, with at most four output arrays, not for oct32 (where they measured
-                ///< slower: docs/benchmark.md).
+    automatic,  ///< On CPUs where one launch moves at least the device's measured threshold
+                ///< (Engine::streaming_calibration), with at most four output arrays, not for
+                ///< oct32 (where they measured slower: docs/benchmark.md).
     always,
     never,
   };
   Streaming streaming = Streaming::automatic;
+};
+
+/// Where streaming stores start to pay on a device, from a measurement: the batch kernel (Heckbert,
+/// stable, float, planar; T, R and status) traced and its outputs then read back on the host, with
+/// ordinary and with streaming stores, alternately, at working sets from 1.6 MB to 103 MB
+/// (docs/benchmark.md, "Streaming stores"). Reading the outputs is part of it because that is
+/// what streaming costs: they are not in the cache for whoever reads them next.
+struct StreamingCalibration {
+  struct Point {
+    std::uint64_t bytes = 0;       ///< Bytes one launch moves: inputs read + outputs written.
+    double ordinary_seconds = 0;   ///< Median of trace + read with ordinary stores.
+    double streaming_seconds = 0;  ///< The same with streaming stores.
+  };
+  /// Launches that move at least this many bytes stream under Streaming::automatic (where
+  /// streaming is allowed at all); never (UINT64_MAX): they never do.
+  std::uint64_t threshold_bytes = never;
+  static constexpr std::uint64_t never = ~std::uint64_t{0};
+  /// Where it came from: "measured", "cache FILE", "REFRACT_STREAMING_THRESHOLD", or why there is
+  /// none ("not a CPU device: never streams").
+  std::string source;
+  std::vector<Point> points;  ///< The measurement, smallest first (empty where none was made).
 };
 
 /// One build of the batch kernel: everything that changes the generated code.
@@ -252,6 +273,19 @@ class REFRACT_ENGINE_API Engine {
   /// The program for a configuration: built on first use, then taken from the cache.
   cl::Program program(const KernelConfig& config);
   BuildStats build_stats() const;
+
+  /// The calibration Streaming::automatic follows, found once per Engine: from the environment
+  /// (REFRACT_STREAMING_THRESHOLD: a byte count, or "never"), else this device's cache file
+  /// (REFRACT_CACHE_DIR, else $XDG_CACHE_HOME/refract or ~/.cache/refract), else measured now
+  /// (about a second, on a queue of its own) and written to that file. Launches that move less
+  /// than 1 MiB never stream and do not ask for it; devices other than CPUs never stream
+  /// automatically and are not measured.
+  const StreamingCalibration& streaming_calibration();
+  /// Measures again (whatever the environment or the cache say) and rewrites the cache file.
+  const StreamingCalibration& calibrate_streaming();
+  /// Whether a launch of `count` rays of this configuration writes with streaming stores under
+  /// `mode` (the kernel also needs every output 64-byte aligned and 8 or 16 rays per work-item).
+  bool streams(const KernelConfig& config, std::size_t count, TraceOptions::Streaming mode);
 
   /// Host-array traces use the caller's memory in place (CL_MEM_USE_HOST_PTR) on devices that
   /// share host memory, and copy to device buffers otherwise. false forces the copy path (with

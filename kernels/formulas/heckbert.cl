@@ -6,14 +6,26 @@
 // eta = eta_i/eta_t. Returns, per lane, whether the ray is totally internally reflected. *t is
 // always written: the unit transmitted direction  T = eta I + (eta c1 - c2) N  where the mask is
 // clear, the zero vector (+0, +0, +0) where it is set.
+// Each form is three functions: <form>_index_terms(eta_i, eta_t), what it takes from the indices
+// alone; <form>_with_terms(i, n, terms, t), the rest, per ray; and <form>(i, n, eta_i, eta_t, t),
+// the two in one (refract_types.h, REFRACT_INDEX_TERMS, says why they are apart).
 
 // The note's algebra, as printed (docs/numerics.md, "Heckbert"): c2 = sqrt(1 - eta^2 (1 - c1^2)).
 // Loses c1 once c1^2 < ulp (grazing) and cancels in eta c1 - c2 when eta ~ 1.
-inline refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, refract_vec3_v n,
-                                                            refract_real_v eta_i,
-                                                            refract_real_v eta_t,
-                                                            refract_vec3_v* t) {
-  refract_real_v eta = REFRACT_DIV(eta_i, eta_t);
+#define REFRACT_HECKBERT_TEXTBOOK_TERMS(X) X(real, eta)
+REFRACT_INDEX_TERMS(refract_heckbert_textbook, REFRACT_HECKBERT_TEXTBOOK_TERMS)
+
+inline REFRACT_FN(refract_heckbert_textbook_terms)
+    REFRACT_FN(refract_heckbert_textbook_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
+  REFRACT_FN(refract_heckbert_textbook_terms) k;
+  k.eta = REFRACT_DIV(eta_i, eta_t);
+  return k;
+}
+
+inline refract_mask_v REFRACT_FN(refract_heckbert_textbook_with_terms)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_heckbert_textbook_terms) k,
+    refract_vec3_v* t) {
+  refract_real_v eta = k.eta;
   refract_real_v c1 = -REFRACT_FN(refract_dot3)(i, n);
   refract_real_v cos2_theta_t = REFRACT_R(1) - eta * eta * (REFRACT_R(1) - c1 * c1);
   refract_mask_v total_internal_reflection = !(cos2_theta_t >= REFRACT_R(0));
@@ -24,6 +36,14 @@ inline refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, re
   return total_internal_reflection;
 }
 
+inline refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, refract_vec3_v n,
+                                                            refract_real_v eta_i,
+                                                            refract_real_v eta_t,
+                                                            refract_vec3_v* t) {
+  return REFRACT_FN(refract_heckbert_textbook_with_terms)(
+      i, n, REFRACT_FN(refract_heckbert_textbook_index_terms)(eta_i, eta_t), t);
+}
+
 // Stable form.
 //  - 1 - eta^2 is formed from the indices: eta_t - eta_i is exact when they are within a factor 2
 //    (Sterbenz), so thin layers of air keep their index step instead of rounding eta to 1.
@@ -32,23 +52,40 @@ inline refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, re
 //  - eta_i == eta_t returns I bit for bit (signed zeros included).
 //  For absurd ratios (eta > ~1e19 in float) 1 - eta^2 overflows to -inf and the ray is reported as
 //  totally reflected, never as NaN.
-inline refract_mask_v REFRACT_FN(refract_heckbert_stable)(refract_vec3_v i, refract_vec3_v n,
-                                                          refract_real_v eta_i,
-                                                          refract_real_v eta_t, refract_vec3_v* t) {
-  refract_real_v eta = REFRACT_DIV(eta_i, eta_t);
+#define REFRACT_HECKBERT_STABLE_TERMS(X) X(real, eta) X(real, one_minus_eta2) X(mask, same_index)
+REFRACT_INDEX_TERMS(refract_heckbert_stable, REFRACT_HECKBERT_STABLE_TERMS)
+
+inline REFRACT_FN(refract_heckbert_stable_terms)
+    REFRACT_FN(refract_heckbert_stable_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
+  REFRACT_FN(refract_heckbert_stable_terms) k;
+  k.eta = REFRACT_DIV(eta_i, eta_t);
+  k.one_minus_eta2 = REFRACT_DIV(eta_t - eta_i, eta_t) * (REFRACT_R(1) + k.eta);
+  k.same_index = eta_i == eta_t;
+  return k;
+}
+
+inline refract_mask_v REFRACT_FN(refract_heckbert_stable_with_terms)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_heckbert_stable_terms) k,
+    refract_vec3_v* t) {
   refract_real_v c1 = -REFRACT_FN(refract_dot3)(i, n);
-  refract_real_v one_minus_eta2 = REFRACT_DIV(eta_t - eta_i, eta_t) * (REFRACT_R(1) + eta);
-  refract_real_v eta_c1 = eta * c1;
-  refract_real_v cos2_theta_t = fma(eta_c1, eta_c1, one_minus_eta2);
+  refract_real_v eta_c1 = k.eta * c1;
+  refract_real_v cos2_theta_t = fma(eta_c1, eta_c1, k.one_minus_eta2);
   refract_mask_v total_internal_reflection = !(cos2_theta_t >= REFRACT_R(0));
   refract_real_v c2 = REFRACT_SQRT(fmax(cos2_theta_t, REFRACT_R(0)));
   refract_real_v denom = eta_c1 + c2;
   // denom is 0 only for a grazing ray with eta == 1, where the coefficient is 0.
   refract_real_v normal_coeff =
-      denom > REFRACT_R(0) ? REFRACT_DIV(-one_minus_eta2, denom) : REFRACT_R(0);
+      denom > REFRACT_R(0) ? REFRACT_DIV(-k.one_minus_eta2, denom) : REFRACT_R(0);
   refract_vec3_v refracted =
-      REFRACT_FN(refract_fma3)(n, normal_coeff, REFRACT_FN(refract_scale3)(i, eta));
-  *t = REFRACT_FN(refract_zero_where3)(REFRACT_FN(refract_select3)(refracted, i, eta_i == eta_t),
+      REFRACT_FN(refract_fma3)(n, normal_coeff, REFRACT_FN(refract_scale3)(i, k.eta));
+  *t = REFRACT_FN(refract_zero_where3)(REFRACT_FN(refract_select3)(refracted, i, k.same_index),
                                        total_internal_reflection);
   return total_internal_reflection;
+}
+
+inline refract_mask_v REFRACT_FN(refract_heckbert_stable)(refract_vec3_v i, refract_vec3_v n,
+                                                          refract_real_v eta_i,
+                                                          refract_real_v eta_t, refract_vec3_v* t) {
+  return REFRACT_FN(refract_heckbert_stable_with_terms)(
+      i, n, REFRACT_FN(refract_heckbert_stable_index_terms)(eta_i, eta_t), t);
 }

@@ -6,13 +6,24 @@
 // transmitted direction
 //   T = (I + beta N)/n,  beta = c1 - sqrt(n^2 - 1 + c1^2),
 // where it is set the zero vector (+0, +0, +0).
+// Each form is three functions, as in heckbert.cl: <form>_index_terms, <form>_with_terms, <form>.
 
 // The note's algebra. Rounds n*n and cancels in c1 - sqrt(...) when n ~ 1; n^2 overflows for
 // absurd ratios (NaN).
-inline refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refract_vec3_v n,
-                                                         refract_real_v eta_i, refract_real_v eta_t,
-                                                         refract_vec3_v* t) {
-  refract_real_v n_ratio = REFRACT_DIV(eta_t, eta_i);
+#define REFRACT_OTHER_TEXTBOOK_TERMS(X) X(real, n_ratio)
+REFRACT_INDEX_TERMS(refract_other_textbook, REFRACT_OTHER_TEXTBOOK_TERMS)
+
+inline REFRACT_FN(refract_other_textbook_terms)
+    REFRACT_FN(refract_other_textbook_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
+  REFRACT_FN(refract_other_textbook_terms) k;
+  k.n_ratio = REFRACT_DIV(eta_t, eta_i);
+  return k;
+}
+
+inline refract_mask_v REFRACT_FN(refract_other_textbook_with_terms)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_other_textbook_terms) k,
+    refract_vec3_v* t) {
+  refract_real_v n_ratio = k.n_ratio;
   refract_real_v c1 = -REFRACT_FN(refract_dot3)(i, n);
   refract_real_v radicand = n_ratio * n_ratio - REFRACT_R(1) + c1 * c1;
   refract_mask_v total_internal_reflection = !(radicand >= REFRACT_R(0));
@@ -23,6 +34,13 @@ inline refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refra
   return total_internal_reflection;
 }
 
+inline refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refract_vec3_v n,
+                                                         refract_real_v eta_i, refract_real_v eta_t,
+                                                         refract_vec3_v* t) {
+  return REFRACT_FN(refract_other_textbook_with_terms)(
+      i, n, REFRACT_FN(refract_other_textbook_index_terms)(eta_i, eta_t), t);
+}
+
 // Stable form.
 //  - n^2 - 1 = (n - 1)(n + 1) with n - 1 = (eta_t - eta_i)/eta_i from the indices (exact difference
 //    within a factor 2): thin layers keep their index step.
@@ -31,26 +49,43 @@ inline refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refra
 //    ray can be totally reflected, and the clamp moves T by less than 2^-40, below float's ulp,
 //    while n^2 can no longer overflow.
 //  - eta_i == eta_t returns I bit for bit.
-inline refract_mask_v REFRACT_FN(refract_other_stable)(refract_vec3_v i, refract_vec3_v n,
-                                                       refract_real_v eta_i, refract_real_v eta_t,
-                                                       refract_vec3_v* t) {
+#define REFRACT_OTHER_STABLE_TERMS(X) X(real, n_ratio) X(real, n2_minus_1) X(mask, same_index)
+REFRACT_INDEX_TERMS(refract_other_stable, REFRACT_OTHER_STABLE_TERMS)
+
+inline REFRACT_FN(refract_other_stable_terms)
+    REFRACT_FN(refract_other_stable_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
+  REFRACT_FN(refract_other_stable_terms) k;
   refract_real_v ratio = REFRACT_DIV(eta_t, eta_i);
-  refract_real_v n_ratio = fmin(ratio, REFRACT_RATIO_CAP);
+  k.n_ratio = fmin(ratio, REFRACT_RATIO_CAP);
+  k.n2_minus_1 = ratio <= REFRACT_R(2)
+                     ? REFRACT_DIV(eta_t - eta_i, eta_i) * (REFRACT_R(1) + k.n_ratio)
+                     : (k.n_ratio - REFRACT_R(1)) * (k.n_ratio + REFRACT_R(1));
+  k.same_index = eta_i == eta_t;
+  return k;
+}
+
+inline refract_mask_v REFRACT_FN(refract_other_stable_with_terms)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_other_stable_terms) k,
+    refract_vec3_v* t) {
   refract_real_v c1 = -REFRACT_FN(refract_dot3)(i, n);
-  refract_real_v n2_minus_1 = ratio <= REFRACT_R(2)
-                                  ? REFRACT_DIV(eta_t - eta_i, eta_i) * (REFRACT_R(1) + n_ratio)
-                                  : (n_ratio - REFRACT_R(1)) * (n_ratio + REFRACT_R(1));
-  refract_real_v radicand = fma(c1, c1, n2_minus_1);
+  refract_real_v radicand = fma(c1, c1, k.n2_minus_1);
   refract_mask_v total_internal_reflection = !(radicand >= REFRACT_R(0));
   refract_real_v denom = c1 + REFRACT_SQRT(fmax(radicand, REFRACT_R(0)));
-  refract_real_v beta = denom > REFRACT_R(0) ? REFRACT_DIV(-n2_minus_1, denom) : REFRACT_R(0);
+  refract_real_v beta = denom > REFRACT_R(0) ? REFRACT_DIV(-k.n2_minus_1, denom) : REFRACT_R(0);
   refract_vec3_v t_prime = REFRACT_FN(refract_fma3)(n, beta, i);
   // T'·N = -sqrt(n^2 - 1 + c1^2) < 0 in exact arithmetic; T' vanishes only where the ratio is
   // beyond what the precision resolves (n ~ 1e-20 at normal incidence): report it rather than
   // return a zero vector.
-  total_internal_reflection |= REFRACT_FN(refract_is_zero3)(t_prime) & (eta_i != eta_t);
-  refract_vec3_v refracted = REFRACT_FN(refract_div3)(t_prime, n_ratio);
-  *t = REFRACT_FN(refract_zero_where3)(REFRACT_FN(refract_select3)(refracted, i, eta_i == eta_t),
+  total_internal_reflection |= REFRACT_FN(refract_is_zero3)(t_prime) & !k.same_index;
+  refract_vec3_v refracted = REFRACT_FN(refract_div3)(t_prime, k.n_ratio);
+  *t = REFRACT_FN(refract_zero_where3)(REFRACT_FN(refract_select3)(refracted, i, k.same_index),
                                        total_internal_reflection);
   return total_internal_reflection;
+}
+
+inline refract_mask_v REFRACT_FN(refract_other_stable)(refract_vec3_v i, refract_vec3_v n,
+                                                       refract_real_v eta_i, refract_real_v eta_t,
+                                                       refract_vec3_v* t) {
+  return REFRACT_FN(refract_other_stable_with_terms)(
+      i, n, REFRACT_FN(refract_other_stable_index_terms)(eta_i, eta_t), t);
 }

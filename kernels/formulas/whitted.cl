@@ -4,15 +4,25 @@
 // eta_i, eta_t the indices on the incident and transmitted sides; Whitted's n = eta_t/eta_i.
 // Returns, per lane, whether the ray is totally internally reflected. *t is always written: the
 // unit transmitted direction where the mask is clear, the zero vector (+0, +0, +0) where it is set.
+// Each form is three functions, as in heckbert.cl: <form>_index_terms, <form>_with_terms, <form>.
 
 // The note's algebra: I' = I/(-I·N), J = I' + N, alpha = (n^2 |I'|^2 - |J|^2)^(-1/2),
 // T' = alpha J - N, T = T'/|T'|. I' is infinite at grazing (c1 = 0, read as TIR), |I'|^2 overflows
 // for tiny c1, and n^2|I'|^2 - |J|^2 is a difference of two numbers of size sec^2(theta1).
-inline refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_v i, refract_vec3_v n,
-                                                           refract_real_v eta_i,
-                                                           refract_real_v eta_t,
-                                                           refract_vec3_v* t) {
-  refract_real_v n_ratio = REFRACT_DIV(eta_t, eta_i);
+#define REFRACT_WHITTED_TEXTBOOK_TERMS(X) X(real, n_ratio)
+REFRACT_INDEX_TERMS(refract_whitted_textbook, REFRACT_WHITTED_TEXTBOOK_TERMS)
+
+inline REFRACT_FN(refract_whitted_textbook_terms)
+    REFRACT_FN(refract_whitted_textbook_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
+  REFRACT_FN(refract_whitted_textbook_terms) k;
+  k.n_ratio = REFRACT_DIV(eta_t, eta_i);
+  return k;
+}
+
+inline refract_mask_v REFRACT_FN(refract_whitted_textbook_with_terms)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_whitted_textbook_terms) k,
+    refract_vec3_v* t) {
+  refract_real_v n_ratio = k.n_ratio;
   refract_vec3_v i_prime = REFRACT_FN(refract_div3)(i, -REFRACT_FN(refract_dot3)(i, n));
   refract_vec3_v j =
       REFRACT_FN(refract_make_vec3)(i_prime.x + n.x, i_prime.y + n.y, i_prime.z + n.z);
@@ -28,6 +38,14 @@ inline refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_v i, ref
   return total_internal_reflection;
 }
 
+inline refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_v i, refract_vec3_v n,
+                                                           refract_real_v eta_i,
+                                                           refract_real_v eta_t,
+                                                           refract_vec3_v* t) {
+  return REFRACT_FN(refract_whitted_textbook_with_terms)(
+      i, n, REFRACT_FN(refract_whitted_textbook_index_terms)(eta_i, eta_t), t);
+}
+
 // Stable form. With d = -I·N and s = sqrt((n^2 - 1)|I|^2 + d^2), the note's T' equals
 // (I + (d - s) N)/s: the division by d that blows up at grazing cancels. Everything is then scaled
 // by sigma = min(1, eta) so every term stays bounded for any index ratio:
@@ -35,21 +53,31 @@ inline refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_v i, ref
 //   T ~ sigma I + (A - s') N,  A - s' = -K |I|^2/(A + s')   (no cancellation near eta = 1).
 // I is first rescaled by a power of two (exact), so the result does not depend on |I| at all and
 // |I|^2 neither overflows nor underflows.
-inline refract_mask_v REFRACT_FN(refract_whitted_stable)(refract_vec3_v i, refract_vec3_v n,
-                                                         refract_real_v eta_i, refract_real_v eta_t,
-                                                         refract_vec3_v* t) {
-  refract_vec3_v is = REFRACT_FN(refract_rescale_pow2)(i);
-  refract_real_v d = -REFRACT_FN(refract_dot3)(is, n);
-  refract_real_v length2 = REFRACT_FN(refract_dot3)(is, is);
+#define REFRACT_WHITTED_STABLE_TERMS(X) X(real, sigma) X(real, k)
+REFRACT_INDEX_TERMS(refract_whitted_stable, REFRACT_WHITTED_STABLE_TERMS)
+
+inline REFRACT_FN(refract_whitted_stable_terms)
+    REFRACT_FN(refract_whitted_stable_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
+  REFRACT_FN(refract_whitted_stable_terms) terms;
   refract_mask_v into_denser = eta_t > eta_i;
   refract_real_v lo = fmin(eta_i, eta_t);
   refract_real_v hi = fmax(eta_i, eta_t);
   refract_real_v r = REFRACT_DIV(lo, hi);
   // 1 - r^2 from the indices themselves (hi - lo is exact when they are within a factor 2).
   refract_real_v w = REFRACT_DIV(hi - lo, hi) * (REFRACT_R(1) + r);
-  refract_real_v sigma = into_denser ? r : REFRACT_R(1);
-  refract_real_v k_length2 = (into_denser ? w : -w) * length2;
-  refract_real_v a = sigma * d;
+  terms.sigma = into_denser ? r : REFRACT_R(1);
+  terms.k = into_denser ? w : -w;  // K = sigma^2 (n^2 - 1)
+  return terms;
+}
+
+inline refract_mask_v REFRACT_FN(refract_whitted_stable_with_terms)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_whitted_stable_terms) terms,
+    refract_vec3_v* t) {
+  refract_vec3_v is = REFRACT_FN(refract_rescale_pow2)(i);
+  refract_real_v d = -REFRACT_FN(refract_dot3)(is, n);
+  refract_real_v length2 = REFRACT_FN(refract_dot3)(is, is);
+  refract_real_v k_length2 = terms.k * length2;
+  refract_real_v a = terms.sigma * d;
   refract_real_v radicand = fma(a, a, k_length2);
   refract_mask_v total_internal_reflection = !(radicand > REFRACT_R(0));
   refract_real_v s = REFRACT_SQRT(fmax(radicand, REFRACT_R(0)));
@@ -57,7 +85,7 @@ inline refract_mask_v REFRACT_FN(refract_whitted_stable)(refract_vec3_v i, refra
   refract_real_v normal_coeff =
       denom > REFRACT_R(0) ? REFRACT_DIV(-k_length2, denom) : REFRACT_R(0);
   refract_vec3_v t_prime =
-      REFRACT_FN(refract_fma3)(n, normal_coeff, REFRACT_FN(refract_scale3)(is, sigma));
+      REFRACT_FN(refract_fma3)(n, normal_coeff, REFRACT_FN(refract_scale3)(is, terms.sigma));
   refract_real_v t_length2 = REFRACT_FN(refract_dot3)(t_prime, t_prime);
   // T'·N = -s' < 0 in exact arithmetic; a vanishing T' means the ratio is beyond what the
   // precision resolves (|ratio| ~ 1e-20 at normal incidence): report it, never divide 0 by 0.
@@ -65,4 +93,11 @@ inline refract_mask_v REFRACT_FN(refract_whitted_stable)(refract_vec3_v i, refra
   *t = REFRACT_FN(refract_zero_where3)(REFRACT_FN(refract_div3)(t_prime, REFRACT_SQRT(t_length2)),
                                        total_internal_reflection);
   return total_internal_reflection;
+}
+
+inline refract_mask_v REFRACT_FN(refract_whitted_stable)(refract_vec3_v i, refract_vec3_v n,
+                                                         refract_real_v eta_i, refract_real_v eta_t,
+                                                         refract_vec3_v* t) {
+  return REFRACT_FN(refract_whitted_stable_with_terms)(
+      i, n, REFRACT_FN(refract_whitted_stable_index_terms)(eta_i, eta_t), t);
 }

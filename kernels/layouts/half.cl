@@ -17,7 +17,7 @@ inline refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulon
 }
 
 inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
-                          int stream) {
+                          int store_kind) {
   vstore_half3_rte((float3)((float)v.x, (float)v.y, (float)v.z), k, p);
 }
 
@@ -34,7 +34,7 @@ inline refract_vec3_x4 load_rays_x4(__global const vec_store_t* p, ulong first,
 }
 
 inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stride,
-                          refract_vec3_x4 v, int stream) {
+                          refract_vec3_x4 v, int store_kind) {
   __global vec_store_t* q = p + 3 * first;
   vstore_half4_rte(convert_float4(interleaved4_0(v.x, v.y, v.z)), 0, q);
   vstore_half4_rte(convert_float4(interleaved4_1(v.x, v.y, v.z)), 1, q);
@@ -52,7 +52,7 @@ inline refract_vec3_x8 load_rays_x8(__global const vec_store_t* p, ulong first,
 }
 
 inline void store_rays_x8(__global vec_store_t* p, ulong first, ulong plane_stride,
-                          refract_vec3_x8 v, int stream) {
+                          refract_vec3_x8 v, int store_kind) {
   __global vec_store_t* q = p + 3 * first;
   vstore_half8_rte(convert_float8(interleaved8_0(v.x, v.y, v.z)), 0, q);
   vstore_half8_rte(convert_float8(interleaved8_1(v.x, v.y, v.z)), 1, q);
@@ -75,7 +75,7 @@ inline refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first
 }
 
 inline void store_rays_x16(__global vec_store_t* p, ulong first, ulong plane_stride,
-                           refract_vec3_x16 v, int stream) {
+                           refract_vec3_x16 v, int store_kind) {
   __global vec_store_t* q = p + 3 * first;
   vstore_half8_rte(convert_float8(interleaved8_0(v.x.lo, v.y.lo, v.z.lo)), 0, q);
   vstore_half8_rte(convert_float8(interleaved8_1(v.x.lo, v.y.lo, v.z.lo)), 1, q);

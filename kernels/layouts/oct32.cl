@@ -13,8 +13,8 @@ inline refract_vec3_v REFRACT_FN(load_rays)(__global const vec_store_t* p, ulong
   return REFRACT_FN(refract_oct32_decode)(refract_vload_v(0, p + first));
 }
 
-// Streams (where `stream` is set) from 8 lanes up (PUT_RAYS_V).
+// Streams or stores aligned (by `store_kind`) from 8 lanes up (PUT_RAYS_V).
 inline void REFRACT_FN(store_rays)(__global vec_store_t* p, ulong first, ulong plane_stride,
-                                   refract_vec3_v v, int stream) {
+                                   refract_vec3_v v, int store_kind) {
   PUT_RAYS_V(uint, REFRACT_FN(refract_oct32_encode)(v), p + first);
 }

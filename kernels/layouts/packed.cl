@@ -14,7 +14,7 @@ inline refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulon
 }
 
 inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
-                          int stream) {
+                          int store_kind) {
   __global vec_store_t* q = p + RAY_ELEMENTS * k;
   q[0] = (refract_store_t)v.x;
   q[1] = (refract_store_t)v.y;
@@ -34,7 +34,7 @@ inline refract_vec3_x4 load_rays_x4(__global const vec_store_t* p, ulong first,
 }
 
 inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stride,
-                          refract_vec3_x4 v, int stream) {
+                          refract_vec3_x4 v, int store_kind) {
   __global vec_store_t* q = p + 3 * first;
   vstore4(refract_convert_store4(interleaved4_0(v.x, v.y, v.z)), 0, q);
   vstore4(refract_convert_store4(interleaved4_1(v.x, v.y, v.z)), 1, q);
@@ -52,15 +52,21 @@ inline refract_vec3_x8 load_rays_x8(__global const vec_store_t* p, ulong first,
 }
 
 inline void store_rays_x8(__global vec_store_t* p, ulong first, ulong plane_stride,
-                          refract_vec3_x8 v, int stream) {
-  store_interleaved8(p + 3 * first, v.x, v.y, v.z, stream);
+                          refract_vec3_x8 v, int store_kind) {
+  store_interleaved8(p + 3 * first, v.x, v.y, v.z, store_kind);
 }
 
 #elif REFRACT_LANES == 16
-// Two groups of eight rays, the second 24 values on.
+// Float storage: three 16-float loads and stores, transposed in registers (vector_io.cl). Double
+// storage: two groups of eight rays, the second 24 values on.
 inline refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first,
                                       ulong plane_stride) {
   __global const vec_store_t* q = p + 3 * first;
+#ifndef REFRACT_STORAGE_DOUBLE
+  rays16f r = interleaved_to_lanes16f(vload16(0, q), vload16(1, q), vload16(2, q));
+  return refract_make_vec3_x16(refract_convert_real16(r.x), refract_convert_real16(r.y),
+                               refract_convert_real16(r.z));
+#else
   rays8 g0 = interleaved_to_lanes8(refract_convert_real8(vload8(0, q)),
                                    refract_convert_real8(vload8(1, q)),
                                    refract_convert_real8(vload8(2, q)));
@@ -69,12 +75,18 @@ inline refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first
                                    refract_convert_real8(vload8(2, q + 24)));
   return refract_make_vec3_x16((refract_real16)(g0.x, g1.x), (refract_real16)(g0.y, g1.y),
                                (refract_real16)(g0.z, g1.z));
+#endif
 }
 
 inline void store_rays_x16(__global vec_store_t* p, ulong first, ulong plane_stride,
-                           refract_vec3_x16 v, int stream) {
+                           refract_vec3_x16 v, int store_kind) {
   __global vec_store_t* q = p + 3 * first;
-  store_interleaved8(q, v.x.lo, v.y.lo, v.z.lo, stream);
-  store_interleaved8(q + 24, v.x.hi, v.y.hi, v.z.hi, stream);
+#ifndef REFRACT_STORAGE_DOUBLE
+  store_interleaved16f(q, refract_convert_store16(v.x), refract_convert_store16(v.y),
+                       refract_convert_store16(v.z), store_kind);
+#else
+  store_interleaved8(q, v.x.lo, v.y.lo, v.z.lo, store_kind);
+  store_interleaved8(q + 24, v.x.hi, v.y.hi, v.z.hi, store_kind);
+#endif
 }
 #endif

@@ -18,7 +18,7 @@ inline refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulon
 }
 
 inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
-                          int stream) {
+                          int store_kind) {
   p[k] = (refract_store_t)v.x;
   p[plane_stride + k] = (refract_store_t)v.y;
   p[2 * plane_stride + k] = (refract_store_t)v.z;
@@ -33,9 +33,9 @@ inline refract_vec3_v REFRACT_FN(load_rays)(__global const vec_store_t* p, ulong
       refract_convert_real_v(refract_vload_v(0, p + 2 * plane_stride + first)));
 }
 
-// Streams (where `stream` is set) from 8 lanes up (PUT_RAYS_V).
+// Streams or stores aligned (by `store_kind`) from 8 lanes up (PUT_RAYS_V).
 inline void REFRACT_FN(store_rays)(__global vec_store_t* p, ulong first, ulong plane_stride,
-                                   refract_vec3_v v, int stream) {
+                                   refract_vec3_v v, int store_kind) {
   PUT_RAYS_V(refract_store_t, refract_convert_store_v(v.x), p + first);
   PUT_RAYS_V(refract_store_t, refract_convert_store_v(v.y), p + plane_stride + first);
   PUT_RAYS_V(refract_store_t, refract_convert_store_v(v.z), p + 2 * plane_stride + first);

@@ -2,43 +2,72 @@
 // lane sets): two-source shuffles, streaming stores, and the in-register transposes of rays whose
 // x, y, z lie interleaved in memory (packed and half: x0 y0 z0 x1 y1 z1 ...).
 
+// How a work-item's outputs are written (the kernel's store_kind, the same for every work-item of
+// a launch):
+//   REFRACT_STORE_UNALIGNED  vstore<n>: any address. PoCL's vstore16 of float compiles to three
+//                            stores (16 + 16 + 32 bytes), not one 64-byte store.
+//   REFRACT_STORE_ALIGNED    a plain store of the vector type: every output starts on a 64-byte
+//                            boundary (the kernel checks), so each wide store is one instruction.
+//   REFRACT_STORE_STREAMING  the same, non-temporal: the output line goes to memory without first
+//                            being read into the cache (no write-allocate), a third less traffic
+//                            for a batch larger than the cache.
+#define REFRACT_STORE_UNALIGNED 0
+#define REFRACT_STORE_ALIGNED 1
+#define REFRACT_STORE_STREAMING 2
+
 #if defined(__clang__)
 // Lanes of the concatenation a|b, as many as listed (constant lanes). Clang's builtin compiles
 // each to one two-source permute; OpenCL's shuffle2 is the portable spelling.
 #define SHUFFLE4(a, b, ...) __builtin_shufflevector(a, b, __VA_ARGS__)
 #define SHUFFLE8(a, b, ...) __builtin_shufflevector(a, b, __VA_ARGS__)
-// PUT(n, type, v, i, p): vstore<n>(v, i, p), or where `stream` (in scope) is set a streaming
-// (non-temporal) store: the output line goes to memory without first being read into the cache
-// (no write-allocate), a third less traffic for a batch larger than the cache. `stream` is set
-// only when every output is 64-byte aligned (see refract_batch), as the streaming store needs.
+#define SHUFFLE16(a, b, ...) __builtin_shufflevector(a, b, __VA_ARGS__)
+// PUT(n, type, v, i, p): vstore<n>(v, i, p) by `store_kind` (in scope).
 #define PUT(n, type, v, i, p)                                                        \
   do {                                                                               \
-    if (stream)                                                                      \
+    if (store_kind == REFRACT_STORE_STREAMING)                                       \
       __builtin_nontemporal_store((v), (__global REFRACT_PASTE(type, n)*)(p) + (i)); \
+    else if (store_kind == REFRACT_STORE_ALIGNED)                                    \
+      ((__global REFRACT_PASTE(type, n)*)(p))[i] = (v);                              \
     else                                                                             \
       REFRACT_PASTE(vstore, n)((v), (i), (p));                                       \
   } while (0)
 // PUT_V(type, v, p): the same for the lanes of the set being compiled, at p[0 .. REFRACT_LANES),
 // for per-ray scalars; PUT_RAYS_V for the directions of planar and oct32. One ray is a plain store
-// whatever `stream` says (no one-ray store ever streams, and a branch between two scalar stores
-// would be merged into one that loses the type-based alias information). 4 lanes never stream
-// either (16-byte stores: slower; the kernel passes stream 0 there): the directions' stores have
-// no branch at all, as they were measured.
+// whatever `store_kind` says (a branch between two scalar stores would be merged into one that
+// loses the type-based alias information). 4 lanes are always unaligned stores (the kernel passes
+// REFRACT_STORE_UNALIGNED there: 16-byte streaming stores measured slower), and the directions'
+// stores have no branch at all, as they were measured.
 #define PUT_V(type, v, p) PUT_V_WHERE(REFRACT_LANES > 1, type, v, p)
 #define PUT_RAYS_V(type, v, p) PUT_V_WHERE(REFRACT_LANES >= 8, type, v, p)
-#define PUT_V_WHERE(can_stream, type, v, p)                                    \
+#define PUT_V_WHERE(wide, type, v, p)                                          \
   do {                                                                         \
-    if ((can_stream) && stream)                                                \
+    if ((wide) && store_kind == REFRACT_STORE_STREAMING)                       \
       __builtin_nontemporal_store((v), (__global refract_vector_v(type)*)(p)); \
+    else if ((wide) && store_kind == REFRACT_STORE_ALIGNED)                    \
+      *(__global refract_vector_v(type)*)(p) = (v);                            \
     else                                                                       \
       refract_vstore_v((v), 0, (p));                                           \
   } while (0)
 #else
 #define SHUFFLE4(a, b, ...) shuffle2(a, b, (refract_bits4)(__VA_ARGS__))
 #define SHUFFLE8(a, b, ...) shuffle2(a, b, (refract_bits8)(__VA_ARGS__))
-#define PUT(n, type, v, i, p) REFRACT_PASTE(vstore, n)((v), (i), (p))
-#define PUT_V(type, v, p) refract_vstore_v((v), 0, (p))
-#define PUT_RAYS_V(type, v, p) refract_vstore_v((v), 0, (p))
+#define SHUFFLE16(a, b, ...) shuffle2(a, b, (uint16)(__VA_ARGS__))
+#define PUT(n, type, v, i, p)                             \
+  do {                                                    \
+    if (store_kind != REFRACT_STORE_UNALIGNED)            \
+      ((__global REFRACT_PASTE(type, n)*)(p))[i] = (v);   \
+    else                                                  \
+      REFRACT_PASTE(vstore, n)((v), (i), (p));            \
+  } while (0)
+#define PUT_V(type, v, p) PUT_V_WHERE(REFRACT_LANES > 1, type, v, p)
+#define PUT_RAYS_V(type, v, p) PUT_V_WHERE(REFRACT_LANES >= 8, type, v, p)
+#define PUT_V_WHERE(wide, type, v, p)                                          \
+  do {                                                                         \
+    if ((wide) && store_kind != REFRACT_STORE_UNALIGNED)                       \
+      *(__global refract_vector_v(type)*)(p) = (v);                            \
+    else                                                                       \
+      refract_vstore_v((v), 0, (p));                                           \
+  } while (0)
 #endif
 
 // The x, y and z of 4 or 8 rays.
@@ -93,12 +122,48 @@ inline refract_real8 interleaved8_2(refract_real8 x, refract_real8 y, refract_re
   return SHUFFLE8(SHUFFLE8(x, y, 13, 0, 6, 14, 0, 7, 15, 0), z, 0, 13, 2, 3, 14, 5, 6, 15);
 }
 
-// Eight rays interleaved in the storage type at q (packed), streaming where `stream` is set. The
+// Eight rays interleaved in the storage type at q (packed), stored by `store_kind`. The
 // 16-lane store calls it once per group of eight: written inline, the two groups compile to other
 // code than was measured.
 inline void store_interleaved8(__global refract_store_t* q, refract_real8 x, refract_real8 y,
-                               refract_real8 z, int stream) {
+                               refract_real8 z, int store_kind) {
   PUT(8, refract_store_t, refract_convert_store8(interleaved8_0(x, y, z)), 0, q);
   PUT(8, refract_store_t, refract_convert_store8(interleaved8_1(x, y, z)), 1, q);
   PUT(8, refract_store_t, refract_convert_store8(interleaved8_2(x, y, z)), 2, q);
+}
+
+// Sixteen interleaved float rays (48 values, three 16-float vectors a, b, c) and back: six
+// two-source shuffles each way (vpermt2ps on AVX-512), whole 64-byte loads and stores, against
+// twelve 8-wide shuffles, six 32-byte halves and their joins for two groups of eight. Float
+// storage only (16 doubles are two registers per value).
+typedef struct {
+  float16 x, y, z;
+} rays16f;
+
+inline rays16f interleaved_to_lanes16f(float16 a, float16 b, float16 c) {
+  rays16f r;
+  r.x = SHUFFLE16(SHUFFLE16(a, b, 0, 3, 6, 9, 12, 15, 18, 21, 24, 27, 30, 0, 0, 0, 0, 0), c, 0, 1,
+                  2, 3, 4, 5, 6, 7, 8, 9, 10, 17, 20, 23, 26, 29);
+  r.y = SHUFFLE16(SHUFFLE16(a, b, 1, 4, 7, 10, 13, 16, 19, 22, 25, 28, 31, 0, 0, 0, 0, 0), c, 0,
+                  1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 18, 21, 24, 27, 30);
+  r.z = SHUFFLE16(SHUFFLE16(a, b, 2, 5, 8, 11, 14, 17, 20, 23, 26, 29, 0, 0, 0, 0, 0, 0), c, 0,
+                  1, 2, 3, 4, 5, 6, 7, 8, 9, 16, 19, 22, 25, 28, 31);
+  return r;
+}
+
+// Values 0-15, 16-31 and 32-47 of the interleaved form of x, y, z, stored at q by `store_kind`.
+inline void store_interleaved16f(__global float* q, float16 x, float16 y, float16 z,
+                                 int store_kind) {
+  PUT(16, float,
+      SHUFFLE16(SHUFFLE16(x, y, 0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5), z, 0, 1, 16,
+                3, 4, 17, 6, 7, 18, 9, 10, 19, 12, 13, 20, 15),
+      0, q);
+  PUT(16, float,
+      SHUFFLE16(SHUFFLE16(x, y, 21, 0, 6, 22, 0, 7, 23, 0, 8, 24, 0, 9, 25, 0, 10, 26), z, 0, 21,
+                2, 3, 22, 5, 6, 23, 8, 9, 24, 11, 12, 25, 14, 15),
+      1, q);
+  PUT(16, float,
+      SHUFFLE16(SHUFFLE16(x, y, 0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0), z, 26,
+                1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31),
+      2, q);
 }

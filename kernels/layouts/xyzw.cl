@@ -17,7 +17,7 @@ inline refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulon
 }
 
 inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
-                          int stream) {
+                          int store_kind) {
   __global vec_store_t* q = p + RAY_ELEMENTS * k;
   q[0] = (refract_store_t)v.x;
   q[1] = (refract_store_t)v.y;
@@ -38,7 +38,7 @@ inline refract_vec3_x4 load_rays_x4(__global const vec_store_t* p, ulong first,
 }
 
 inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stride,
-                          refract_vec3_x4 v, int stream) {
+                          refract_vec3_x4 v, int store_kind) {
   __global vec_store_t* q = p + 4 * first;
   vstore4(refract_convert_store4((refract_real4)(v.x.s0, v.y.s0, v.z.s0, 0)), 0, q);
   vstore4(refract_convert_store4((refract_real4)(v.x.s1, v.y.s1, v.z.s1, 0)), 1, q);
@@ -62,7 +62,7 @@ inline refract_vec3_x8 load_rays_x8(__global const vec_store_t* p, ulong first,
 }
 
 inline void store_rays_x8(__global vec_store_t* p, ulong first, ulong plane_stride,
-                          refract_vec3_x8 v, int stream) {
+                          refract_vec3_x8 v, int store_kind) {
   __global vec_store_t* q = p + 4 * first;
   // xy = x0 y0 x1 y1 ..., z0 = z0 0 z1 0 ...: then two rays (8 values) at a time.
   refract_real8 zero = (refract_real8)(0);
@@ -96,7 +96,7 @@ inline refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first
 }
 
 inline void store_rays_x16(__global vec_store_t* p, ulong first, ulong plane_stride,
-                           refract_vec3_x16 v, int stream) {
+                           refract_vec3_x16 v, int store_kind) {
   __global vec_store_t* q = p + 4 * first;
   PUT(16, refract_store_t,
       refract_convert_store16((refract_real16)(v.x.s0, v.y.s0, v.z.s0, 0, v.x.s1, v.y.s1, v.z.s1, 0,

@@ -102,6 +102,38 @@ typedef float16 refract_store_t16;
 // layouts and output selections. Every fma the formulas rely on is written out.
 #pragma OPENCL FP_CONTRACT OFF
 
+// Functions the batch kernel must have inlined whatever the inliner's cost model says: out of
+// line, a lane set's results go through the stack (store_outputs with three store kinds measured
+// past the inliner's threshold).
+#if defined(__clang__)
+#define REFRACT_ALWAYS_INLINE __attribute__((always_inline))
+#else
+#define REFRACT_ALWAYS_INLINE
+#endif
+
 // Two-level paste so that macro arguments (e.g. REFRACT_METHOD_NAME) expand before pasting.
 #define REFRACT_PASTE_(a, b) a##b
 #define REFRACT_PASTE(a, b) REFRACT_PASTE_(a, b)
+
+// The terms a formula takes from the two indices alone (eta, 1 - eta^2, ...), as one struct per
+// formula and lane set, refract_<method>_<form>_terms_x<lanes>: where every ray of a batch sees
+// the same two indices, the batch kernel computes them once for each side of the surface and
+// picks a side per lane (trace_rays.cl), instead of dividing the indices again for every ray
+// (divisions and square roots share one unit, the bottleneck of a batch that fits in the cache).
+// TERMS(X) lists X(kind, name), kind real or mask. REFRACT_INDEX_TERMS(formula, TERMS) defines
+// the struct and <formula>_select_terms(a, b, take_b): b's terms in the lanes where take_b is set.
+// Written in the lane set's names, so it is expanded once per lane set (by each formula file).
+#define REFRACT_TERM_real refract_real_v
+#define REFRACT_TERM_mask refract_mask_v
+#define REFRACT_TERM_MEMBER(kind, name) REFRACT_TERM_##kind name;
+#define REFRACT_TERM_SELECT(kind, name) r.name = take_b ? b.name : a.name;
+#define REFRACT_INDEX_TERMS(formula, TERMS)                                                  \
+  typedef struct {                                                                           \
+    TERMS(REFRACT_TERM_MEMBER)                                                               \
+  } REFRACT_FN(formula##_terms);                                                             \
+  inline REFRACT_FN(formula##_terms) REFRACT_FN(formula##_select_terms)(                     \
+      REFRACT_FN(formula##_terms) a, REFRACT_FN(formula##_terms) b, refract_mask_v take_b) { \
+    REFRACT_FN(formula##_terms) r;                                                           \
+    TERMS(REFRACT_TERM_SELECT)                                                               \
+    return r;                                                                                \
+  }

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -81,6 +82,9 @@ struct Engine::Impl {
   // Settable while other threads trace (tests and tools lower them).
   std::atomic<std::size_t> max_rays_override{0};
   std::atomic<bool> zero_copy_allowed{true};
+  // Engine::streaming_calibration: found once, under its own mutex (measuring launches kernels).
+  std::mutex calibration_mutex;
+  std::optional<StreamingCalibration> calibration;
   cl::CommandQueue transfers;  // second queue for overlapped chunk uploads (created on first use)
 
   /// The queue chunked host traces upload on while the main queue computes.

@@ -22,30 +22,6 @@ std::size_t buffer_bytes(const cl::Buffer& b) {
   return cl_checked("clGetMemObjectInfo(CL_MEM_SIZE)", [&] { return b.getInfo<CL_MEM_SIZE>(); });
 }
 
-/// Whether this launch asks the kernel for streaming stores (TraceOptions::streaming).
-bool streaming_stores(const DeviceInfo& device, const KernelConfig& c, std::size_t count,
-                      TraceOptions::Streaming mode) {
-  if (mode == TraceOptions::Streaming::always) return true;
-  if (mode == TraceOptions::Streaming::never || !device.is_cpu) return false;
-  // oct32 is bound by its encoding, not by memory: streaming stores measured 0.67x there.
-  if (c.layout == Layout::oct32) return false;
-  // With more than four output arrays streaming stores collapsed (the effects ladder's
-  // polarised step: 3.8x slower than ordinary stores), presumably out of write-combining
-  // buffers; up to four (T, R, status, reflectance) they gained 10-32 % there
-  // (docs/benchmark.md).
-  if (c.outputs.count() > 4) return false;
-  // Bytes one launch reads and writes: past the cache, written lines are evicted before anyone
-  // reads them, so reading them in first (write-allocate) is wasted traffic.
-  std::size_t per_ray = 2 * bytes_per_vector(c.layout, c.precision);
-  for (const auto& row : output_table)
-    if (c.outputs.has(row.id)) per_ray += element_bytes(row.kind, c.layout, c.precision);
-  // A quarter of the cache: at 2^21 rays (103 MB, 0.4 of this machine's 260 MiB L3) streaming
-  // stores already measured 1.44x faster (planar float), while a batch of a few tens of MB
-  // keeps its outputs in the cache for whoever reads them next.
-  return static_cast<double>(count) * static_cast<double>(per_ray) >
-         static_cast<double>(device.global_cache_bytes) / 4;
-}
-
 /// The kernel's arguments in the order of its parameters (kernels/trace.cl): a buffer and its
 /// offset for every input and every output of the table, then the interface table, its size,
 /// the count, the plane stride, the two indices and the streaming flag.
@@ -215,7 +191,7 @@ cl::Event Engine::enqueue_trace_on(const cl::CommandQueue& queue, const DeviceBa
   const std::size_t per_item = static_cast<std::size_t>(config.rays_per_item);
   try {
     set_kernel_args(lease.get(), b, fx, eta1, eta2, options.precision,
-                    streaming_stores(impl_->info, config, b.count, options.streaming));
+                    streams(config, b.count, options.streaming));
     const std::size_t items = (b.count + per_item - 1) / per_item;
     if (per_item >= 8) {
       // An explicit work-group size for the wide builds: PoCL gives a work-group of up to 4096

@@ -12,6 +12,12 @@ const bool pocl_cache_set = [] {
   return ::setenv("POCL_CACHE_DIR", REFRACT_POCL_CACHE_DIR, 0) == 0;
 }();
 #endif
+#ifdef REFRACT_TEST_CACHE_DIR
+// The streaming calibration's cache too (Engine::streaming_calibration).
+const bool refract_cache_set = [] {
+  return ::setenv("REFRACT_CACHE_DIR", REFRACT_TEST_CACHE_DIR, 0) == 0;
+}();
+#endif
 
 template <class Real>
 std::vector<Real> to_layout(const std::vector<double>& packed, Layout layout, std::size_t n) {
