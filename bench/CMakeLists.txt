@@ -4,6 +4,12 @@
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(glm CONFIG QUIET)  # Debian's libglm-dev ships a config file; the header suffices
+# Google Highway (Debian's libhwy-dev, a config file) for the hand-vectorised peer; without it the
+# bench builds and runs without that peer.
+find_package(hwy CONFIG QUIET)
+if(NOT TARGET hwy::hwy)
+  message(STATUS "refract-bench: Highway (libhwy-dev) not found, the highway_soa peer is left out")
+endif()
 
 # Bench kernels (roofline, empty launch) embedded like the library's, in their own namespace.
 file(GLOB REFRACT_BENCH_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.cl)
@@ -23,6 +29,9 @@ add_custom_command(
 # objects, so docs/benchmark.md's claim can be re-checked after any change.
 set(REFRACT_BENCH_NATIVE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/host_loops.cpp
                                  ${CMAKE_CURRENT_SOURCE_DIR}/glm_peer.cpp)
+if(TARGET hwy::hwy)
+  list(APPEND REFRACT_BENCH_NATIVE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/highway_peer.cpp)
+endif()
 add_library(refract_bench_native OBJECT ${REFRACT_BENCH_NATIVE_SOURCES})
 # -ftree-slp-vectorize undoes the project-wide -fno-tree-slp-vectorize (a g++ 12 wrong-code
 # workaround for double(float(x)) round trips, which these loops do not contain): the peers get
@@ -39,14 +48,27 @@ target_link_libraries(refract_bench_native PRIVATE OpenMP::OpenMP_CXX)
 if(TARGET glm::glm)
   target_link_libraries(refract_bench_native PRIVATE glm::glm)
 endif()
+if(TARGET hwy::hwy)
+  target_link_libraries(refract_bench_native PRIVATE hwy::hwy)
+  target_compile_definitions(refract_bench_native PRIVATE REFRACT_BENCH_HAVE_HWY=1)
+endif()
 
 file(GLOB REFRACT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(REMOVE_ITEM REFRACT_BENCH_SOURCES ${REFRACT_BENCH_NATIVE_SOURCES})
+list(REMOVE_ITEM REFRACT_BENCH_SOURCES ${REFRACT_BENCH_NATIVE_SOURCES}
+     ${CMAKE_CURRENT_SOURCE_DIR}/highway_peer.cpp)
 add_executable(refract_bench ${REFRACT_BENCH_SOURCES} ${REFRACT_BENCH_EMBEDDED}
                              $<TARGET_OBJECTS:refract_bench_native>)
 set_target_properties(refract_bench PROPERTIES OUTPUT_NAME refract-bench)
 target_include_directories(refract_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(refract_bench PRIVATE REFRACT_VERSION="${PROJECT_VERSION}")
+# The Dr.Jit peer's Python (scripts/setup.sh makes <build>/venv with drjit) and its driver, both
+# overridable at run time (--drjit-python); the bench runs without the peer when they are missing.
+set(REFRACT_BENCH_DRJIT_PYTHON
+    "${CMAKE_BINARY_DIR}/venv/bin/python3"
+    CACHE FILEPATH "Python with drjit and numpy for refract-bench's Dr.Jit peer")
+target_compile_definitions(
+  refract_bench PRIVATE REFRACT_BENCH_DRJIT_PYTHON="${REFRACT_BENCH_DRJIT_PYTHON}"
+                        REFRACT_BENCH_DRJIT_DRIVER="${CMAKE_CURRENT_SOURCE_DIR}/peers/drjit_peer.py")
 target_link_libraries(refract_bench PRIVATE refract CLI11::CLI11 nlohmann_json::nlohmann_json
                                             OpenMP::OpenMP_CXX)
 

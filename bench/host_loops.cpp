@@ -2,7 +2,15 @@
 // report for this file is written to <build>/bench/host_loops.vec.txt.
 #include "host_loops.hpp"
 
+#include <omp.h>
+
 #include <cmath>
+#include <cstdint>
+#include <stdexcept>
+
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
 
 namespace refract_bench {
 
@@ -78,5 +86,78 @@ void stream_triad(double* a, const double* b, const double* c, std::size_t n, do
 #pragma omp parallel for simd schedule(static) num_threads(threads)
   for (std::ptrdiff_t k = 0; k < count; ++k) pa[k] = pb[k] + s * pc[k];
 }
+
+const char* stream_triad_nt_isa() {
+#if defined(__AVX512F__)
+  return "AVX-512 vmovntpd";
+#elif defined(__AVX__)
+  return "AVX vmovntpd";
+#elif defined(__SSE2__)
+  return "SSE2 movntpd";
+#else
+  return "plain stores (no streaming-store instructions on this target)";
+#endif
+}
+
+void stream_triad_nt(double* a, const double* b, const double* c, std::size_t n, double s,
+                     int threads) {
+#if defined(__AVX512F__)
+  constexpr std::size_t lanes = 8;
+#elif defined(__AVX__)
+  constexpr std::size_t lanes = 4;
+#elif defined(__SSE2__)
+  constexpr std::size_t lanes = 2;
+#else
+  constexpr std::size_t lanes = 1;
+#endif
+  // Written by hand rather than left to the compiler: GCC emits streaming stores only for explicit
+  // intrinsics, whatever the pragma.
+#pragma omp parallel num_threads(threads)
+  {
+    // Each thread a contiguous block of whole 64-byte lines (the static schedule's split, so the
+    // same thread touches the same pages as in the ordinary triad), the last one takes the rest.
+    const auto threads_now = static_cast<std::size_t>(omp_get_num_threads());
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t lines = n / 8;
+    std::size_t k = lines * t / threads_now * 8;
+    const std::size_t end = t + 1 == threads_now ? n : lines * (t + 1) / threads_now * 8;
+    // A streamed store needs an aligned address: scalar until a is aligned to the vector.
+    for (; k < end && reinterpret_cast<std::uintptr_t>(a + k) % (lanes * sizeof(double)) != 0; ++k)
+      a[k] = b[k] + s * c[k];
+#if defined(__AVX512F__)
+    const __m512d vs = _mm512_set1_pd(s);
+    for (; k + lanes <= end; k += lanes)
+      _mm512_stream_pd(
+          a + k, _mm512_add_pd(_mm512_loadu_pd(b + k), _mm512_mul_pd(vs, _mm512_loadu_pd(c + k))));
+#elif defined(__AVX__)
+    const __m256d vs = _mm256_set1_pd(s);
+    for (; k + lanes <= end; k += lanes)
+      _mm256_stream_pd(
+          a + k, _mm256_add_pd(_mm256_loadu_pd(b + k), _mm256_mul_pd(vs, _mm256_loadu_pd(c + k))));
+#elif defined(__SSE2__)
+    const __m128d vs = _mm_set1_pd(s);
+    for (; k + lanes <= end; k += lanes)
+      _mm_stream_pd(a + k, _mm_add_pd(_mm_loadu_pd(b + k), _mm_mul_pd(vs, _mm_loadu_pd(c + k))));
+#endif
+    for (; k < end; ++k) a[k] = b[k] + s * c[k];
+#if defined(__SSE2__)
+    // Streamed stores are weakly ordered: make them visible before the parallel region ends.
+    _mm_sfence();
+#endif
+  }
+}
+
+#if !defined(REFRACT_BENCH_HAVE_HWY)
+bool have_highway() {
+  return false;
+}
+const char* highway_target() {
+  return "none";
+}
+void highway_heckbert_soa(const float*, const float*, std::size_t, float, float*, float*,
+                          std::uint8_t*) {
+  throw std::logic_error("refract-bench was built without Highway (libhwy-dev)");
+}
+#endif
 
 }  // namespace refract_bench

@@ -29,4 +29,29 @@ void glm_refract_loop(const float* incident, const float* normal, std::size_t n,
 void stream_triad(double* a, const double* b, const double* c, std::size_t n, double s,
                   int threads);
 
+/// The same triad with non-temporal (streaming) stores of `a`: the widest of AVX-512, AVX or SSE2
+/// that the compiler targets (-march=native), plain stores on anything else. A streamed store
+/// writes the line without reading it first (no write-allocate), so this is the bandwidth bound of
+/// a kernel that streams its outputs; the ordinary triad is that of one whose stores are cached.
+void stream_triad_nt(double* a, const double* b, const double* c, std::size_t n, double s,
+                     int threads);
+
+/// Which instructions stream_triad_nt's stores use ("AVX-512 vmovntpd", ..., "plain stores").
+const char* stream_triad_nt_isa();
+
+/// Whether the Highway peer was compiled (libhwy found by CMake).
+bool have_highway();
+
+/// Heckbert's textbook formula exactly as cpp_heckbert_soa states it, on the same SoA planes,
+/// hand-vectorised with Google Highway (bench/highway_peer.cpp): full vectors of the -march=native
+/// target (static dispatch), non-temporal stores of T, R and status, OpenMP over blocks of 64
+/// rays on all cores, a scalar remainder. Same conventions: I towards the surface, unit N on I's
+/// side (I·N < 0), eta = eta1/eta2; status 1 and T = 0 under total internal reflection,
+/// R = I + 2 c1 N. Throws std::logic_error if have_highway() is false.
+void highway_heckbert_soa(const float* incident, const float* normal, std::size_t n, float eta,
+                          float* transmitted, float* reflected, std::uint8_t* status);
+
+/// The Highway target the peer was compiled for (e.g. "AVX3"), "none" without Highway.
+const char* highway_target();
+
 }  // namespace refract_bench

@@ -136,10 +136,11 @@ void measure_large_batch(refract::Engine& engine, const Options& options, const 
     const std::uint64_t rss = peak_rss_bytes();
     std::printf(
         "  %-34s %s: %zu launch%s of <= %zu rays: %.3f s [%.3f-%.3f] %7.1f Mray/s %5.1f "
-        "GB/s = %.2f of the triad; peak RSS %.1f GiB (arrays %.1f GiB); check %s\n",
+        "GB/s = %.2f of the triad, %.2f of the streaming-store triad; peak RSS %.1f GiB (arrays "
+        "%.1f GiB); check %s\n",
         name.c_str(), chunk != 0 ? "forced chunks" : "library split", launches,
         launches == 1 ? "" : "es", per_launch, t.median, t.min, t.max, mrays, gbs,
-        gbs / roof.triad_gbs, static_cast<double>(rss) / (1u << 30),
+        gbs / roof.triad_gbs, gbs / roof.streaming_triad_gbs, static_cast<double>(rss) / (1u << 30),
         static_cast<double>(need) / (1u << 30), check.c_str());
     Record r = base;
     r["chunking"] = chunk != 0 ? "forced" : "library";
@@ -152,6 +153,7 @@ void measure_large_batch(refract::Engine& engine, const Options& options, const 
     r["mrays_per_s"] = mrays;
     r["gbytes_per_s"] = gbs;
     r["roofline_fraction"] = gbs / roof.triad_gbs;
+    r["streaming_triad_fraction"] = gbs / roof.streaming_triad_gbs;
     r["peak_rss_bytes"] = rss;
     r["fill_s"] = fill_s;
     r["check"] = check;

@@ -219,9 +219,11 @@ int run(int argc, char** argv) {
     probe = std::make_unique<RooflineProbe>(engine);
     roof = measure_roofline(*probe, options, report, "start");
   } else {
-    roof.triad_gbs = roof.cl_copy_gbs = std::numeric_limits<double>::quiet_NaN();
+    roof.triad_gbs = roof.cl_copy_gbs = roof.streaming_triad_gbs =
+        std::numeric_limits<double>::quiet_NaN();
   }
   meta["roofline_triad_gbytes_per_s"] = roof.triad_gbs;
+  meta["roofline_streaming_triad_gbytes_per_s"] = roof.streaming_triad_gbs;
   meta["roofline_cl_copy_gbytes_per_s"] = roof.cl_copy_gbs;
 
   std::vector<Variant> variants;
@@ -249,10 +251,11 @@ int run(int argc, char** argv) {
   if (options.roofline) {
     Roofline end = measure_roofline(*probe, options, report, "end");
     meta["roofline_triad_end_gbytes_per_s"] = end.triad_gbs;
+    meta["roofline_streaming_triad_end_gbytes_per_s"] = end.streaming_triad_gbs;
     std::printf(
-        "roofline drift over the run: triad %.1f -> %.1f GB/s (fractions use the triad "
-        "measured in the same rounds)\n",
-        roof.triad_gbs, end.triad_gbs);
+        "roofline drift over the run: triad %.1f -> %.1f GB/s, streaming-store triad %.1f -> "
+        "%.1f GB/s (fractions use the triads measured in the same rounds)\n",
+        roof.triad_gbs, end.triad_gbs, roof.streaming_triad_gbs, end.streaming_triad_gbs);
   }
   print_targets(report, options);
   meta["total_seconds"] = seconds_since(start);

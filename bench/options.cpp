@@ -128,6 +128,11 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
   app.add_flag("!--no-kernel", o.kernels, "Skip the kernel variants (peers and roofline only)");
   app.add_flag("!--no-end-to-end", o.end_to_end, "Skip end-to-end (host arrays) timing");
   app.add_flag("!--no-peers", o.peers, "Skip the C++ and glm peers");
+  app.add_flag("!--no-highway", o.highway, "Skip the Highway peer (hand-vectorised SoA loop)");
+  app.add_flag("!--no-drjit", o.drjit, "Skip the Dr.Jit peer (Python child process)");
+  app.add_option("--drjit-python", o.drjit_python,
+                 "Python with drjit and numpy for the Dr.Jit peer (default: the build's "
+                 "venv/bin/python3)");
   app.add_flag("!--no-roofline", o.roofline, "Skip the memory roofline");
   app.add_flag("!--no-launch", o.launch, "Skip the launch-cost measurement");
   app.add_flag("!--no-build", o.build, "Skip the cold/warm build-time measurement");

@@ -51,6 +51,8 @@ struct Options {
   bool quick = false;
   bool kernels = true, end_to_end = true, peers = true, roofline = true, launch = true,
        build = true, accuracy = true;
+  bool highway = true, drjit = true;  ///< The Highway and Dr.Jit peers (with `peers`).
+  std::string drjit_python;           ///< Empty: the build's venv (REFRACT_BENCH_DRJIT_PYTHON).
   std::string build_probe = "representative";  ///< "representative", "all" or "none".
   std::string device_buffers = "auto";         ///< "auto", "copy" or "host-ptr".
   double memory_budget_gib = 0;                ///< 0: 60 % of MemAvailable.

@@ -64,6 +64,11 @@ void RooflineProbe::host_triad(int threads) {
                threads > 0 ? threads : omp_get_max_threads());
 }
 
+void RooflineProbe::host_triad_streaming() {
+  stream_triad_nt(a_.as<double>(), b_.as<double>(), c_.as<double>(), kArrayBytes / sizeof(double),
+                  3.0, omp_get_max_threads());
+}
+
 void RooflineProbe::cl_copy() {
   cl::CommandQueue q = engine_.queue();
   q.enqueueNDRangeKernel(copy_, cl::NullRange, cl::NDRange(kArrayBytes / 16), cl::NullRange);
@@ -81,30 +86,38 @@ Roofline measure_roofline(RooflineProbe& probe, const Options& options, Report& 
   Roofline roof;
   const int repeats = std::max(options.repeats, 5);
   const int all = omp_get_max_threads();
-  // The four passes alternate, so drift on the shared machine hits all of them alike.
-  std::vector<double> tn, t1, tc, tt;
+  // The five passes alternate, so drift on the shared machine hits all of them alike.
+  std::vector<double> tn, ts, t1, tc, tt;
   for (int i = 0; i < repeats + 1; ++i) {
     double sn = time_once([&] { probe.host_triad(all); });
+    double ss = time_once([&] { probe.host_triad_streaming(); });
     double s1 = time_once([&] { probe.host_triad(1); });
     double sc = time_once([&] { probe.cl_copy(); });
     double st = time_once([&] { probe.cl_triad(); });
     if (i == 0) continue;  // warm-up
-    tn.push_back(sn), t1.push_back(s1), tc.push_back(sc), tt.push_back(st);
+    tn.push_back(sn), ts.push_back(ss), t1.push_back(s1), tc.push_back(sc), tt.push_back(st);
   }
   const double triad_bytes = RooflineProbe::triad_bytes, copy_bytes = RooflineProbe::copy_bytes;
-  Summary sn = summarize(tn), s1 = summarize(t1), sc = summarize(tc), st = summarize(tt);
+  Summary sn = summarize(tn), ss = summarize(ts), s1 = summarize(t1), sc = summarize(tc),
+          st = summarize(tt);
   report.add(roofline_record("host_triad", when, all, triad_bytes, sn));
+  Record streaming = roofline_record("host_triad_streaming", when, all, triad_bytes, ss);
+  streaming["stores"] = stream_triad_nt_isa();
+  report.add(streaming);
   report.add(roofline_record("host_triad_1thread", when, 1, triad_bytes, s1));
   report.add(roofline_record("cl_copy_float4", when, 0, copy_bytes, sc));
   report.add(roofline_record("cl_triad_float4", when, 0, triad_bytes, st));
   roof.triad_gbs = triad_bytes / sn.median / 1e9;
   roof.triad_1t_gbs = triad_bytes / s1.median / 1e9;
+  roof.streaming_triad_gbs = triad_bytes / ss.median / 1e9;
   roof.cl_copy_gbs = copy_bytes / sc.median / 1e9;
   roof.cl_triad_gbs = triad_bytes / st.median / 1e9;
   std::printf(
-      "roofline (%s): host triad %.1f GB/s (%d threads), %.1f GB/s (1 thread); OpenCL float4 "
-      "copy %.1f GB/s, triad %.1f GB/s; 256 MiB arrays, bytes read + written\n",
-      when, roof.triad_gbs, all, roof.triad_1t_gbs, roof.cl_copy_gbs, roof.cl_triad_gbs);
+      "roofline (%s): host triad %.1f GB/s (%d threads), %.1f GB/s (1 thread), with streaming "
+      "stores (%s) %.1f GB/s; OpenCL float4 copy %.1f GB/s, triad %.1f GB/s; 256 MiB arrays, "
+      "bytes read + written\n",
+      when, roof.triad_gbs, all, roof.triad_1t_gbs, stream_triad_nt_isa(), roof.streaming_triad_gbs,
+      roof.cl_copy_gbs, roof.cl_triad_gbs);
   std::fflush(stdout);
   return roof;
 }

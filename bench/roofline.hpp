@@ -1,8 +1,11 @@
 // refract-bench: the memory roofline, measured in the same run as the kernels it bounds.
 //  * Host STREAM triad a[i] = b[i] + s c[i], double, 256 MiB per array, OpenMP on all cores (and
 //    on one), counting bytes read + written (3 x 256 MiB per pass, no write-allocate traffic).
+//  * The same triad with non-temporal (streaming) stores of a, all cores: a streamed store skips
+//    the read of the line it overwrites (write-allocate), so this is the bound of a kernel that
+//    streams its outputs, as the ordinary triad is that of one whose stores go through the cache.
 //  * OpenCL float4 copy (and triad) kernels of bench/kernels/roofline.cl on the engine's device.
-// Every throughput figure of the bench is also printed as a fraction of the all-core triad.
+// Every throughput figure of the bench is printed as a fraction of both all-core triads.
 #pragma once
 
 #include <string>
@@ -18,6 +21,8 @@ namespace refract_bench {
 struct Roofline {
   double triad_gbs = 0;     ///< Host triad, all OpenMP threads: what fractions refer to.
   double triad_1t_gbs = 0;  ///< Host triad on one thread.
+  /// Host triad with streaming stores, all OpenMP threads: the `/stream` fractions.
+  double streaming_triad_gbs = 0;
   double cl_copy_gbs = 0;   ///< OpenCL float4 copy kernel.
   double cl_triad_gbs = 0;  ///< OpenCL float4 triad kernel.
 };
@@ -29,6 +34,8 @@ class RooflineProbe {
   explicit RooflineProbe(refract::Engine& engine);
   /// One host triad pass on `threads` OpenMP threads (0: all).
   void host_triad(int threads = 0);
+  /// One host triad pass with streaming (non-temporal) stores, all OpenMP threads.
+  void host_triad_streaming();
   /// One OpenCL float4 copy pass, waited for.
   void cl_copy();
   /// One OpenCL float4 triad pass, waited for.

@@ -12,6 +12,7 @@
 #include <numeric>
 #include <thread>
 
+#include "drjit_peer.hpp"
 #include "host_loops.hpp"
 #include "memory.hpp"
 #include "refract/error.hpp"
@@ -88,6 +89,10 @@ struct Competitor {
   std::function<void()> call;
   std::function<void()> poison;  // marks the sampled outputs invalid before the checked call
   std::function<Check()> check;
+  // Set where the competitor times itself (the Dr.Jit child): seconds for k calls. `call` is then
+  // the checked call only.
+  std::function<double(int)> timed;
+  Record info;  // extra fields of its record (the Dr.Jit peer's versions, vector width, ...)
   int inner = 1;
   std::vector<double> samples;
   Check checked;
@@ -100,9 +105,13 @@ struct Peer {
   void (*loop)(const float*, const float*, std::size_t, float, float*, float*, std::uint8_t*);
 };
 
-std::vector<Peer> peers() {
+/// The in-process peers. Every one computes T, R and status with the bench's conventions (I
+/// towards the surface, unit N on I's side, I·N < 0, eta = eta1/eta2, T = 0 and status 1 under
+/// total internal reflection, R = I + 2 c1 N). The Dr.Jit peer, a child process, is added by
+/// run_phase.
+std::vector<Peer> peers(const Options& options) {
   constexpr refract::Layout packed = refract::Layout::packed, planar = refract::Layout::planar;
-  return {
+  std::vector<Peer> out = {
       {"cpp_soa", "C++ loop, SoA, omp parallel for simd", {planar, Storage::f32}, cpp_heckbert_soa},
       {"cpp_aos", "C++ loop, AoS, omp parallel for", {packed, Storage::f32}, cpp_heckbert_aos},
       {"glm_refract",
@@ -110,7 +119,20 @@ std::vector<Peer> peers() {
        {packed, Storage::f32},
        glm_refract_loop},
   };
+  if (options.highway && have_highway())
+    out.push_back({"highway_soa",
+                   std::string("Highway ") + highway_target() +
+                       " SoA, streaming stores, omp over 64-ray blocks",
+                   {planar, Storage::f32},
+                   highway_heckbert_soa});
+  return out;
 }
+
+/// The Dr.Jit peer's rays: planar float, like cpp_soa's.
+constexpr GroupKey kDrJitData{refract::Layout::planar, Storage::f32};
+
+/// Whether "Dr.Jit peer skipped" was printed already (once per run, not once per size).
+bool drjit_skip_reported = false;
 
 /// Bytes of one direction in the widest layout of a phase: the shared outputs hold any of them.
 std::size_t largest_vector_bytes(const std::vector<GroupKey>& keys) {
@@ -168,6 +190,8 @@ class SizeRun {
   Competitor kernel_competitor(const Variant& v, Group& g, Outputs& out);
   Competitor end_to_end_competitor(const Variant& v, Group& g, Outputs& out);
   Competitor peer_competitor(const Peer& p, Group& g, Outputs& out);
+  /// The Dr.Jit child's competitor on g's rays (its own outputs in the shared memory).
+  Competitor drjit_competitor(const std::shared_ptr<DrJitPeer>& peer, Group& g);
   Check check_host(const GroupKey& data, const Group& g, const std::byte* t, const std::byte* r,
                    const std::uint8_t* s) const;
   void poison_host(const GroupKey& data, std::byte* t, std::byte* r, std::uint8_t* s) const;
@@ -182,8 +206,9 @@ class SizeRun {
   const std::vector<Variant>& variants_;
   const Roofline& roofline_;
   RooflineProbe* probe_;
-  double phase_triad_gbs_ = 0, phase_copy_gbs_ = 0;  // measured in the current phase's rounds
-  double first_triad_gbs_ = 0;                       // of this size's first phase, for the header
+  // Measured in the current phase's rounds.
+  double phase_triad_gbs_ = 0, phase_stream_gbs_ = 0, phase_copy_gbs_ = 0;
+  double first_triad_gbs_ = 0, first_stream_gbs_ = 0;  // of this size's first phase, for the header
   const std::map<std::string, AccuracyResult>& accuracy_;
   Report& report_;
   const std::size_t n_;
@@ -384,6 +409,35 @@ Competitor SizeRun::peer_competitor(const Peer& p, Group& g, Outputs& out) {
   return c;
 }
 
+Competitor SizeRun::drjit_competitor(const std::shared_ptr<DrJitPeer>& peer, Group& g) {
+  Competitor c;
+  c.kind = Kind::peer;
+  c.peer = "drjit";
+  const Record& info = peer->info();
+  char description[160];
+  std::snprintf(description, sizeof description,
+                "Dr.Jit %s LLVM %s, %d-wide, %s, one fused kernel%s, child process",
+                info.value("drjit_version", "?").c_str(), info.value("llvm_version", "?").c_str(),
+                info.value("vector_width_floats", 0), info.value("target_cpu", "?").c_str(),
+                info.value("frozen", false) ? ", dr.freeze" : "");
+  c.label = "drjit (" + std::string(description) + ")";
+  c.data = g.key;
+  c.info = info;
+  c.info["timing"] =
+      "measured in the child around the calls and their dr.eval + dr.sync_thread; pipe round "
+      "trip excluded";
+  c.call = [peer] { peer->store(); };
+  c.timed = [peer](int k) { return peer->run(k); };
+  const GroupKey data = g.key;
+  c.poison = [this, peer, data] {
+    poison_host(data, peer->transmitted(), peer->reflected(), peer->status());
+  };
+  c.check = [this, peer, data, &g] {
+    return check_host(data, g, peer->transmitted(), peer->reflected(), peer->status());
+  };
+  return c;
+}
+
 void SizeRun::measure(std::vector<Competitor>& competitors) {
   // Warm-up round: one checked call (it also pays PoCL's lazy work-group compilation for this
   // global size), then one timed call to choose how many calls make a sample.
@@ -392,7 +446,7 @@ void SizeRun::measure(std::vector<Competitor>& competitors) {
       c.poison();
       c.call();
       c.checked = c.check();
-      double t = time_once(c.call);
+      double t = c.timed ? c.timed(1) : time_once(c.call);
       c.inner = static_cast<int>(
           std::clamp(std::ceil(options_.min_sample_s / std::max(t, 1e-9)), 1.0, 10000.0));
     } catch (const std::exception& e) {
@@ -405,7 +459,7 @@ void SizeRun::measure(std::vector<Competitor>& competitors) {
       Competitor& c = competitors[(j + static_cast<std::size_t>(round)) % competitors.size()];
       if (!c.error.empty()) continue;
       try {
-        double t = time_once([&] {
+        double t = c.timed ? c.timed(c.inner) : time_once([&] {
           for (int i = 0; i < c.inner; ++i) c.call();
         });
         c.samples.push_back(t / c.inner);
@@ -444,11 +498,26 @@ void SizeRun::run_phase(const std::vector<GroupKey>& keys) {
       if (options_.end_to_end) competitors.push_back(end_to_end_competitor(v, group_of(k), out));
     }
   if (options_.peers)
-    for (const Peer& p : peers())
+    for (const Peer& p : peers(options_))
       if (std::find(keys.begin(), keys.end(), p.data) != keys.end())
         competitors.push_back(peer_competitor(p, group_of(p.data), out));
+  // The Dr.Jit child lives for this phase: it holds its own copy of the rays (and its outputs).
+  std::shared_ptr<DrJitPeer> drjit;
+  if (options_.peers && options_.drjit &&
+      std::find(keys.begin(), keys.end(), kDrJitData) != keys.end()) {
+    Group& g = group_of(kDrJitData);
+    try {
+      drjit = std::make_shared<DrJitPeer>(options_.drjit_python, g.incident.as<const float>(),
+                                          g.normal.as<const float>(), n_,
+                                          static_cast<float>(options_.eta1 / options_.eta2));
+      competitors.push_back(drjit_competitor(drjit, g));
+    } catch (const std::exception& e) {
+      if (!drjit_skip_reported) std::printf("  Dr.Jit peer skipped: %s\n", e.what());
+      drjit_skip_reported = true;
+    }
+  }
   if (probe_ != nullptr) {
-    for (const char* name : {"host_triad", "cl_copy_float4"}) {
+    for (const char* name : {"host_triad", "host_triad_streaming", "cl_copy_float4"}) {
       Competitor c;
       c.kind = Kind::roofline;
       c.label = name;
@@ -457,6 +526,8 @@ void SizeRun::run_phase(const std::vector<GroupKey>& keys) {
       RooflineProbe* probe = probe_;
       if (c.label == "host_triad")
         c.call = [probe] { probe->host_triad(); };
+      else if (c.label == "host_triad_streaming")
+        c.call = [probe] { probe->host_triad_streaming(); };
       else
         c.call = [probe] { probe->cl_copy(); };
       c.poison = [] {};
@@ -483,24 +554,32 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
   const std::size_t llc = last_level_cache_bytes();
   // The roofline of this phase first: every fraction below refers to it.
   phase_triad_gbs_ = roofline_.triad_gbs;
+  phase_stream_gbs_ = roofline_.streaming_triad_gbs;
   phase_copy_gbs_ = roofline_.cl_copy_gbs;
   for (const Competitor& c : competitors) {
     if (c.kind != Kind::roofline || c.samples.empty()) continue;
-    const bool triad = c.peer == "host_triad";
-    const double bytes = triad ? RooflineProbe::triad_bytes : RooflineProbe::copy_bytes;
+    const bool triad = c.peer == "host_triad", streaming = c.peer == "host_triad_streaming";
+    const double bytes =
+        triad || streaming ? RooflineProbe::triad_bytes : RooflineProbe::copy_bytes;
     Summary s = summarize(c.samples);
-    Record r = roofline_record(c.peer, "interleaved", triad ? omp_get_max_threads() : 0, bytes, s);
+    Record r = roofline_record(c.peer, "interleaved",
+                               triad || streaming ? omp_get_max_threads() : 0, bytes, s);
+    if (streaming) r["stores"] = stream_triad_nt_isa();
     r["n_rays"] = n_;  // the batch size whose rounds it ran in
     r["log2_rays"] = log2_;
-    (triad ? phase_triad_gbs_ : phase_copy_gbs_) = bytes / s.median / 1e9;
+    (triad       ? phase_triad_gbs_
+     : streaming ? phase_stream_gbs_
+                 : phase_copy_gbs_) = bytes / s.median / 1e9;
     report_.add(r);
   }
+  if (first_stream_gbs_ == 0) first_stream_gbs_ = phase_stream_gbs_;
   if (first_triad_gbs_ == 0) first_triad_gbs_ = phase_triad_gbs_;
   auto rate_fields = [&](Record& r, const std::string& prefix, double seconds, std::size_t bpr) {
     const double gbs = static_cast<double>(bpr) * static_cast<double>(n_) / seconds / 1e9;
     r[prefix + "mrays_per_s"] = static_cast<double>(n_) / seconds / 1e6;
     r[prefix + "gbytes_per_s"] = gbs;
     r[prefix + "roofline_fraction"] = gbs / phase_triad_gbs_;
+    r[prefix + "streaming_triad_fraction"] = gbs / phase_stream_gbs_;
     r[prefix + "cl_copy_fraction"] = gbs / phase_copy_gbs_;
   };
   auto base = [&](Record r, const GroupKey& data, std::size_t bpr) {
@@ -513,6 +592,7 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
     r["fits_in_last_level_cache"] = llc != 0 && bpr * n_ <= llc;
     r["repeats"] = options_.repeats;
     r["roofline_triad_gbytes_per_s"] = phase_triad_gbs_;
+    r["roofline_streaming_triad_gbytes_per_s"] = phase_stream_gbs_;
     r["roofline_triad_interleaved"] = probe_ != nullptr;
     return r;
   };
@@ -570,7 +650,9 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
       r["method"] = "heckbert";
       r["form"] = "textbook";
       r["precision"] = "float";
-      r["compiler_flags"] = "-O3 -march=native -fno-math-errno -fopenmp";
+      r["compiler_flags"] = c.peer == "drjit" ? "Dr.Jit LLVM back end (JIT)"
+                                              : "-O3 -march=native -fno-math-errno -fopenmp";
+      for (auto it = c.info.begin(); it != c.info.end(); ++it) r[it.key()] = *it;
       check_fields(r, "", c);
       if (!c.samples.empty()) {
         // A peer works on host arrays: its time is end-to-end by nature.
@@ -628,17 +710,18 @@ void SizeRun::print_size_summary() {
   const std::size_t llc = last_level_cache_bytes();
   std::printf(
       "\n== 2^%d = %zu rays ==  (median [min-max] of %d samples; GB/s counts I, N read and "
-      "T, R, status written; /triad = fraction of the host triad, %.1f GB/s %s)\n",
-      log2_, n_, options_.repeats, first_triad_gbs_,
+      "T, R, status written; /triad, /stream = fraction of the host triad, %.1f GB/s, and of the "
+      "host triad with streaming stores, %.1f GB/s, %s)\n",
+      log2_, n_, options_.repeats, first_triad_gbs_, first_stream_gbs_,
       probe_ ? "measured in the same rounds" : "measured at the start");
   if (llc != 0 && 49 * n_ <= llc)
     std::printf(
         "   working sets marked * fit in the %zu MiB last-level cache: fractions above 1 "
         "are cache, not DRAM, bandwidth\n",
         llc >> 20);
-  std::printf("  %-45s %5s | %-26s %8s %6s %6s | %-26s %8s %6s %6s | %6s %6s  %s\n", "variant",
-              "B/ray", "kernel ms", "Mray/s", "GB/s", "/triad", "end-to-end ms", "Mray/s", "/triad",
-              "e2e/k", "k/peer", "e/peer", "check");
+  std::printf("  %-45s %5s | %-26s %8s %6s %6s %6s | %-26s %8s %6s %6s %6s | %6s %6s  %s\n",
+              "variant", "B/ray", "kernel ms", "Mray/s", "GB/s", "/triad", "/stream",
+              "end-to-end ms", "Mray/s", "/triad", "/stream", "e2e/k", "k/peer", "e/peer", "check");
   for (Record* k : kernels) {
     const Record& r = *k;
     // operator[] on a const json with a missing key is undefined: --no-end-to-end has none.
@@ -649,28 +732,31 @@ void SizeRun::print_size_summary() {
                        : ok                ? "ok"
                                            : "CHECK FAILED";
     std::printf(
-        "  %-45s %4zu%s | %-26s %8.1f %6.1f %6.2f | %-26s %8.1f %6.2f %6.2f | %6.2f %6.2f  %s\n",
+        "  %-45s %4zu%s | %-26s %8.1f %6.1f %6.2f %6.2f | %-26s %8.1f %6.2f %6.2f %6.2f | %6.2f "
+        "%6.2f  %s\n",
         r["name"].get<std::string>().c_str(), r["bytes_per_ray"].get<std::size_t>(),
         r["fits_in_last_level_cache"] == true ? "*" : " ", ms_range(r, "kernel").c_str(),
         number_or(r, "mrays_per_s", NAN), number_or(r, "gbytes_per_s", NAN),
-        number_or(r, "roofline_fraction", NAN), ms_range(r, "end_to_end").c_str(),
-        number_or(r, "end_to_end_mrays_per_s", NAN),
+        number_or(r, "roofline_fraction", NAN), number_or(r, "streaming_triad_fraction", NAN),
+        ms_range(r, "end_to_end").c_str(), number_or(r, "end_to_end_mrays_per_s", NAN),
         number_or(r, "end_to_end_roofline_fraction", NAN),
+        number_or(r, "end_to_end_streaming_triad_fraction", NAN),
         number_or(r, "end_to_end_over_kernel", NAN), number_or(r, "kernel_over_best_peer", NAN),
         number_or(r, "end_to_end_over_best_peer", NAN), note.c_str());
   }
   for (Record* p : peer_records) {
     const Record& r = *p;
     bool ok = r["check_ok"] == true;
-    std::printf("  %-45s %4zu%s | %-26s %8s %6s %6s | %-26s %8.1f %6.2f %6s | %6s %6s  %s\n",
-                ("peer " + r["name"].get<std::string>()).c_str(),
-                r["bytes_per_ray"].get<std::size_t>(),
-                r["fits_in_last_level_cache"] == true ? "*" : " ", "-", "", "", "",
-                ms_range(r, "end_to_end").c_str(), number_or(r, "mrays_per_s", NAN),
-                number_or(r, "roofline_fraction", NAN), "", "", "",
-                r.contains("error") ? ("ERROR: " + r["error"].get<std::string>()).c_str()
-                : ok                ? "ok"
-                                    : "CHECK FAILED");
+    std::printf(
+        "  %-45s %4zu%s | %-26s %8s %6s %6s %6s | %-26s %8.1f %6.2f %6.2f %6s | %6s %6s  %s\n",
+        ("peer " + r["name"].get<std::string>()).c_str(), r["bytes_per_ray"].get<std::size_t>(),
+        r["fits_in_last_level_cache"] == true ? "*" : " ", "-", "", "", "", "",
+        ms_range(r, "end_to_end").c_str(), number_or(r, "mrays_per_s", NAN),
+        number_or(r, "roofline_fraction", NAN), number_or(r, "streaming_triad_fraction", NAN), "",
+        "", "",
+        r.contains("error") ? ("ERROR: " + r["error"].get<std::string>()).c_str()
+        : ok                ? "ok"
+                            : "CHECK FAILED");
   }
   if (!kernels.empty() && !peer_records.empty()) {
     const Record& fastest = *kernels.front();
@@ -706,7 +792,7 @@ void SizeRun::run() {
   if (options_.kernels)
     for (const Variant& v : variants_) wanted.push_back({v.layout, v.storage()});
   if (options_.peers)
-    for (const Peer& p : peers()) wanted.push_back(p.data);
+    for (const Peer& p : peers(options_)) wanted.push_back(p.data);
   // Float groups first (the peers read float), then double; table order within each.
   std::stable_sort(wanted.begin(), wanted.end(),
                    [](const GroupKey& a, const GroupKey& b) { return a.storage < b.storage; });
@@ -722,6 +808,10 @@ void SizeRun::run() {
   auto phase_bytes = [&](const std::vector<GroupKey>& gs) {
     std::size_t b = output_bytes(gs);
     for (const GroupKey& g : gs) b += group_bytes(g);
+    // The Dr.Jit peer: the shared memory (49 bytes a ray) and the child's own copy of the rays
+    // and its outputs (as much again).
+    if (options_.peers && options_.drjit && std::find(gs.begin(), gs.end(), kDrJitData) != gs.end())
+      b += 2 * 49 * n_;
     return static_cast<double>(b);
   };
   for (const GroupKey& g : wanted) {
