@@ -9,7 +9,7 @@ packages=(
   pocl-opencl-icd ocl-icd-opencl-dev opencl-c-headers opencl-clhpp-headers clinfo
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libmpfr-dev libgmp-dev libglm-dev
-  python3 python3-numpy python3-matplotlib libpng-dev
+  python3 python3-numpy python3-matplotlib python3-venv libpng-dev libhwy-dev
   clang-14 libclang-rt-14-dev llvm-14
 )
 missing=()
@@ -28,3 +28,14 @@ export POCL_CACHE_DIR="$PWD/build/pocl-cache"
 mkdir -p "$POCL_CACHE_DIR"
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)"
+
+# The benchmark's Dr.Jit peer (bench/peers/drjit_peer.py) runs in a venv of Debian's Python with
+# drjit (PyPI) and numpy; refract-bench finds build/venv/bin/python3 by default and skips the
+# peer with a message when it is missing. Skipped when both are already importable there. Dr.Jit
+# loads the libLLVM that PoCL depends on (libllvm15).
+venv=build/venv
+[[ -x $venv/bin/python3 ]] || /usr/bin/python3 -m venv "$venv"
+if ! "$venv/bin/python3" -c "import drjit, numpy" 2>/dev/null; then
+  echo "setup: installing drjit and numpy into $venv"
+  "$venv/bin/python3" -m pip install -q "drjit>=1,<2" numpy
+fi
