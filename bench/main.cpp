@@ -18,6 +18,7 @@
 
 #include "accuracy.hpp"
 #include "build_time.hpp"
+#include "host_loops.hpp"
 #include "large_batch.hpp"
 #include "launch_cost.hpp"
 #include "memory.hpp"
@@ -104,7 +105,31 @@ double num(const Record& r, const char* key) {
                                           : std::numeric_limits<double>::quiet_NaN();
 }
 
-/// The figures issue 4 asks to report (not assert).
+/// "met (+0.08)" / "MISSED by 0.16" for value against a lower bound, "not measured" for NaN.
+std::string verdict(double value, double target) {
+  char buf[64];
+  if (!std::isfinite(value)) return "not measured";
+  if (value >= target)
+    std::snprintf(buf, sizeof buf, "met, +%.2f", value - target);
+  else
+    std::snprintf(buf, sizeof buf, "MISSED by %.2f", target - value);
+  return buf;
+}
+
+/// The fastest kernel-only record among `kernels` that satisfies `keep` (null if none).
+template <class Keep>
+const Record* fastest(const std::vector<const Record*>& kernels, Keep keep,
+                      const char* key = "mrays_per_s") {
+  const Record* best = nullptr;
+  for (const Record* r : kernels)
+    if (keep(*r) && std::isfinite(num(*r, key)) && (!best || num(*r, key) > num(*best, key)))
+      best = r;
+  return best;
+}
+
+/// The figures the performance issue asks for, each with met/missed and by how much: reported,
+/// not asserted (a noisy shared machine must not fail a run). Speeds over a peer are peer time /
+/// our time, medians measured in the same interleaved rounds.
 void print_targets(const Report& report, const Options& options) {
   std::vector<const Record*> kernels;
   std::set<int> sizes;
@@ -116,40 +141,72 @@ void print_targets(const Report& report, const Options& options) {
   if (kernels.empty()) return;
   const int target = sizes.count(24) ? 24 : *sizes.rbegin();
   std::printf("\n== targets (reported, not asserted) ==\n");
-  for (const char* layout : {"packed", "xyzw", "planar"}) {
-    const Record* best = nullptr;
-    for (const Record* r : kernels)
-      if ((*r)["log2_rays"] == target && (*r)["layout"] == layout && (*r)["storage"] == "float" &&
-          (!best || num(*r, "mrays_per_s") > num(*best, "mrays_per_s")))
-        best = r;
+  if (target != 24)
+    std::printf("  (2^24 not run: the 2^24 targets are shown at 2^%d, the largest size run)\n",
+                target);
+  auto name = [](const Record& r) { return r["name"].get<std::string>(); };
+  auto peer_of = [](const Record& r) {
+    return r.contains("best_peer") ? r["best_peer"].get<std::string>() : std::string("no peer");
+  };
+  for (const char* layout : {"planar", "packed", "xyzw"}) {
+    auto in_layout = [&](const Record& r) {
+      return r["log2_rays"] == target && r["layout"] == layout && r["storage"] == "float";
+    };
+    const Record* best = fastest(kernels, in_layout);
     if (!best) continue;
+    const Record* best_e2e = fastest(kernels, in_layout, "end_to_end_mrays_per_s");
+    const bool graded = std::string(layout) != "xyzw";  // the issue names planar and packed
+    const double stream = num(*best, "streaming_triad_fraction");
+    const double over_peer = num(*best, "kernel_over_best_peer");
+    std::printf("  2^%d %-6s input: fastest float variant %s, %.0f Mray/s, %.1f GB/s\n", target,
+                layout, name(*best).c_str(), num(*best, "mrays_per_s"), num(*best, "gbytes_per_s"));
+    std::printf("      %.2f of the streaming-store triad%s; %.2f of the triad\n", stream,
+                graded ? (" (target >= 0.95: " + verdict(stream, 0.95) + ")").c_str() : "",
+                num(*best, "roofline_fraction"));
+    std::printf("      %.2fx the best peer, %s%s\n", over_peer, peer_of(*best).c_str(),
+                graded ? (" (target >= 1.00: " + verdict(over_peer, 1.0) + ")").c_str() : "");
+    if (best_e2e) {
+      const double e2e = num(*best_e2e, "end_to_end_mrays_per_s") / num(*best, "mrays_per_s");
+      std::printf(
+          "      end-to-end %.0f Mray/s (%s) = %.2f of the fastest kernel-only (target >= 0.95: "
+          "%s)\n",
+          num(*best_e2e, "end_to_end_mrays_per_s"), name(*best_e2e).c_str(), e2e,
+          verdict(e2e, 0.95).c_str());
+    }
+  }
+  for (const char* layout : {"half", "oct32"}) {
+    const Record* best = fastest(kernels, [&](const Record& r) {
+      return r["log2_rays"] == target && r["layout"] == layout;
+    });
+    if (!best) continue;
+    std::printf("  2^%d %-6s input: fastest variant %s, %.0f Mray/s: %.2fx the best peer, %s\n",
+                target, layout, name(*best).c_str(), num(*best, "mrays_per_s"),
+                num(*best, "kernel_over_best_peer"), peer_of(*best).c_str());
+  }
+  // In cache: the working sets of 2^16..2^20 rays (0.8 to 49 MiB) that the issue names.
+  for (int s : sizes) {
+    if (s != 16 && s != 18 && s != 20) continue;
+    const Record* best = fastest(kernels, [&](const Record& r) { return r["log2_rays"] == s; });
+    const double drjit = num(*best, "kernel_over_drjit");
+    const double highway = num(*best, "kernel_over_highway_soa");
     std::printf(
-        "  2^%d, %-6s input: fastest float variant %-38s %7.0f Mray/s, %5.1f GB/s = %.2f "
-        "of the triad roofline; end-to-end/kernel-only %.2f\n",
-        target, layout, (*best)["name"].get<std::string>().c_str(), num(*best, "mrays_per_s"),
-        num(*best, "gbytes_per_s"), num(*best, "roofline_fraction"),
-        num(*best, "end_to_end_over_kernel"));
+        "  2^%d in cache: fastest kernel %s: %.2fx Dr.Jit (target >= 1.00: %s), %.2fx the "
+        "Highway loop (target >= 0.80: %s)\n",
+        s, name(*best).c_str(), drjit, verdict(drjit, 1.0).c_str(), highway,
+        verdict(highway, 0.8).c_str());
   }
   std::printf(
-      "  our speed over the best C++ peer (peer time / our time), fastest variant at each "
-      "size:\n");
+      "  our speed over the best peer (peer time / our time), fastest variant at each size:\n");
   for (int s : sizes) {
-    const Record *best_k = nullptr, *best_e = nullptr;
-    for (const Record* r : kernels) {
-      if ((*r)["log2_rays"] != s) continue;
-      if (!best_k || num(*r, "mrays_per_s") > num(*best_k, "mrays_per_s")) best_k = r;
-      if (std::isfinite(num(*r, "end_to_end_mrays_per_s")) &&
-          (!best_e || num(*r, "end_to_end_mrays_per_s") > num(*best_e, "end_to_end_mrays_per_s")))
-        best_e = r;
-    }
+    const Record* best_k = fastest(kernels, [&](const Record& r) { return r["log2_rays"] == s; });
+    const Record* best_e = fastest(
+        kernels, [&](const Record& r) { return r["log2_rays"] == s; }, "end_to_end_mrays_per_s");
     std::printf("    2^%-2d kernel-only %6.2fx (%s)", s, num(*best_k, "kernel_over_best_peer"),
-                (*best_k)["name"].get<std::string>().c_str());
+                name(*best_k).c_str());
     if (best_e)
       std::printf("   end-to-end %6.2fx (%s)", num(*best_e, "end_to_end_over_best_peer"),
-                  (*best_e)["name"].get<std::string>().c_str());
-    if (best_k->contains("best_peer"))
-      std::printf("   best peer: %s", (*best_k)["best_peer"].get<std::string>().c_str());
-    std::printf("\n");
+                  name(*best_e).c_str());
+    std::printf("   best peer: %s\n", peer_of(*best_k).c_str());
   }
   (void)options;
 }
@@ -224,6 +281,8 @@ int run(int argc, char** argv) {
   }
   meta["roofline_triad_gbytes_per_s"] = roof.triad_gbs;
   meta["roofline_streaming_triad_gbytes_per_s"] = roof.streaming_triad_gbs;
+  meta["streaming_triad_stores"] = stream_triad_nt_isa();
+  meta["highway_target"] = highway_target();
   meta["roofline_cl_copy_gbytes_per_s"] = roof.cl_copy_gbs;
 
   std::vector<Variant> variants;

@@ -131,8 +131,9 @@ std::vector<Peer> peers(const Options& options) {
 /// The Dr.Jit peer's rays: planar float, like cpp_soa's.
 constexpr GroupKey kDrJitData{refract::Layout::planar, Storage::f32};
 
-/// Whether "Dr.Jit peer skipped" was printed already (once per run, not once per size).
-bool drjit_skip_reported = false;
+/// Whether the Dr.Jit peer's line ("skipped: why", or what it runs) was printed already: once per
+/// run, not once per size.
+bool drjit_reported = false;
 
 /// Bytes of one direction in the widest layout of a phase: the shared outputs hold any of them.
 std::size_t largest_vector_bytes(const std::vector<GroupKey>& keys) {
@@ -511,9 +512,24 @@ void SizeRun::run_phase(const std::vector<GroupKey>& keys) {
                                           g.normal.as<const float>(), n_,
                                           static_cast<float>(options_.eta1 / options_.eta2));
       competitors.push_back(drjit_competitor(drjit, g));
+      if (!drjit_reported) {
+        // What shows that Dr.Jit vectorises (the widest float vector of its kernel's LLVM IR)
+        // and that its JIT compile is outside the timings (done in the warm-up, before "ready").
+        const Record& i = drjit->info();
+        std::printf(
+            "  Dr.Jit peer: Dr.Jit %s on LLVM %s (%s), %d threads, %d-wide float vectors in its "
+            "kernel, %s; warm-up (trace + JIT compile%s) %.3f s, outside every timing; %s\n",
+            i.value("drjit_version", "?").c_str(), i.value("llvm_version", "?").c_str(),
+            i.value("target_cpu", "?").c_str(), i.value("threads", 0),
+            i.value("vector_width_floats", 0),
+            i.value("frozen", false) ? "dr.freeze" : "traced every call",
+            i.value("first_call_cache_hit", false) ? ", from Dr.Jit's kernel cache" : "",
+            i.value("warmup_s", 0.0), i.value("python", "?").c_str());
+      }
+      drjit_reported = true;
     } catch (const std::exception& e) {
-      if (!drjit_skip_reported) std::printf("  Dr.Jit peer skipped: %s\n", e.what());
-      drjit_skip_reported = true;
+      if (!drjit_reported) std::printf("  Dr.Jit peer skipped: %s\n", e.what());
+      drjit_reported = true;
     }
   }
   if (probe_ != nullptr) {
