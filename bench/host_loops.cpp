@@ -114,8 +114,8 @@ void stream_triad_nt(double* a, const double* b, const double* c, std::size_t n,
   // intrinsics, whatever the pragma.
 #pragma omp parallel num_threads(threads)
   {
-    // Each thread a contiguous block of whole 64-byte lines (the static schedule's split, so the
-    // same thread touches the same pages as in the ordinary triad), the last one takes the rest.
+    // Each thread a contiguous block of whole 64-byte lines, equal shares as schedule(static)
+    // gives the ordinary triad and HostBuffer's first touch; the last thread takes the rest.
     const auto threads_now = static_cast<std::size_t>(omp_get_num_threads());
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
     const std::size_t lines = n / 8;
