@@ -38,8 +38,7 @@ inline REFRACT_FN(ray_result)
                            REFRACT_METHOD(_terms) terms_entering,
                            REFRACT_METHOD(_terms) terms_leaving) {
   REFRACT_FN(ray_result) o;
-  invalid |= REFRACT_FN(refract_nonfinite3)(i) | REFRACT_FN(refract_nonfinite3)(n) |
-             REFRACT_FN(refract_is_zero3)(i) | REFRACT_FN(refract_is_zero3)(n);
+  invalid |= REFRACT_FN(refract_invalid3)(i) | REFRACT_FN(refract_invalid3)(n);
   // A ray leaving medium 2 sees the surface from the other side (the one rule, orientation.h).
   refract_mask_v leaving = REFRACT_LEAVING(REFRACT_FN(refract_dot3)(i, n));
   refract_vec3_v n_oriented = REFRACT_FN(refract_select3)(n, REFRACT_FN(refract_neg3)(n), leaving);

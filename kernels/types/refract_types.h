@@ -22,6 +22,7 @@ typedef ulong4 refract_bits4;
 typedef ulong8 refract_bits8;
 typedef ulong16 refract_bits16;
 #define REFRACT_REAL_EXPONENT_MASK 0x7ff0000000000000ul
+#define REFRACT_REAL_MAGNITUDE_MASK 0x7ffffffffffffffful
 #define refract_as_bits1(x) as_ulong(x)
 #define refract_as_bits4(x) as_ulong4(x)
 #define refract_as_bits8(x) as_ulong8(x)
@@ -52,6 +53,7 @@ typedef uint4 refract_bits4;
 typedef uint8 refract_bits8;
 typedef uint16 refract_bits16;
 #define REFRACT_REAL_EXPONENT_MASK 0x7f800000u
+#define REFRACT_REAL_MAGNITUDE_MASK 0x7fffffffu
 #define refract_as_bits1(x) as_uint(x)
 #define refract_as_bits4(x) as_uint4(x)
 #define refract_as_bits8(x) as_uint8(x)

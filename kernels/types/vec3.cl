@@ -62,6 +62,16 @@ inline refract_mask_v REFRACT_FN(refract_nonfinite3)(refract_vec3_v a) {
 inline refract_mask_v REFRACT_FN(refract_is_zero3)(refract_vec3_v a) {
   return (a.x == REFRACT_R(0)) & (a.y == REFRACT_R(0)) & (a.z == REFRACT_R(0));
 }
+// Where a is invalid input: a component Inf or NaN, or the zero vector. The largest magnitude of
+// the components compared as bits: at least the exponent mask is Inf or NaN, 0 is +-0 in every
+// component. Exact, unaffected by -cl-finite-math-only, and two integer maxima where a test per
+// component took twelve operations (the batch kernel tests I and N of every ray).
+inline refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
+  const refract_bits_v magnitude = (refract_bits_v)REFRACT_REAL_MAGNITUDE_MASK;
+  refract_bits_v m = max(refract_as_bits_v(a.x) & magnitude, refract_as_bits_v(a.y) & magnitude);
+  m = max(m, refract_as_bits_v(a.z) & magnitude);
+  return (m >= (refract_bits_v)REFRACT_REAL_EXPONENT_MASK) | (m == (refract_bits_v)(0));
+}
 // Multiplies a by the power of two that brings its largest component into [1, 2). Exact, so
 // scale-free formulas give bit-identical results, and |a|^2 can neither overflow nor underflow.
 inline refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a) {
