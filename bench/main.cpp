@@ -78,22 +78,43 @@ std::map<std::string, AccuracyResult> measure_accuracy(refract::Engine& engine,
                                                        const std::vector<Variant>& variants) {
   std::map<std::string, AccuracyResult> out;
   if (!options.accuracy) return out;
+  const auto start = Clock::now();
   AccuracyProbe probe(engine, options);
+  // Two numbers per variant because they answer different questions: the standard workload is
+  // what a typical batch loses (every form within about 2 ulp), the hard cases are where the
+  // forms part (docs/accuracy.md); u (1 + kappa) takes out what the problem itself amplifies.
   std::printf(
-      "\nmax angle error on 2^%d rays of hard_cases::standard_workload (vs the exact "
-      "refraction of the rounded rays):\n",
-      options.accuracy_log2);
+      "\naccuracy against the exact refraction of the rounded rays: max angle error on 2^%d rays "
+      "of hard_cases::standard_workload; worst angle error / (u (1 + kappa)) over the hard-case "
+      "families (%d rays per batch; non-unit for whitted only, absurd-ratio for NaN only), "
+      "the tests' bound for a stable form beside it:\n",
+      options.accuracy_log2, options.hard_case_rays);
   for (const Variant& v : variants) {
     try {
       const AccuracyResult r = probe.measure(v);
       out[v.label()] = r;
-      std::printf("  %-38s %10.3e rad = %7.2f eps  (mean %.2f eps)%s\n", v.label().c_str(),
+      std::printf("  %-38s %10.3e rad = %7.2f eps  (mean %.2f eps)%s", v.label().c_str(),
                   r.max_angle_error, r.max_angle_error_eps, r.mean_angle_error_eps,
                   r.clean ? "" : "  NOT CLEAN");
+      if (r.hard_measured) {
+        std::printf("   hard: %9.3g u(1+k) on %-13s (bound %g)", r.hard_max_conditioned_error,
+                    r.hard_worst_family.c_str(), r.hard_conditioned_bound);
+        if (r.hard_nan || r.hard_tir_misclassified || r.hard_side_errors)
+          std::printf("  NaN %zu, TIR miss %zu, wrong side %zu", r.hard_nan,
+                      r.hard_tir_misclassified, r.hard_side_errors);
+        if (!r.hard_refused.empty()) std::printf("  refused: %s", r.hard_refused.c_str());
+      }
+      std::printf("\n");
     } catch (const std::exception& e) {
       std::printf("  %-38s not measured: %s\n", v.label().c_str(), e.what());
     }
   }
+  const AccuracyCost& c = probe.cost();
+  std::printf(
+      "accuracy step %.2f s: exact references %.2f s standard + %.2f s hard cases (%zu rays, once "
+      "per storage type), kernels and metrics %.2f s standard + %.2f s hard cases\n",
+      seconds_since(start), c.standard_exact_s, c.hard_exact_s, c.hard_rays_per_storage,
+      c.standard_s, c.hard_s);
   std::fflush(stdout);
   return out;
 }

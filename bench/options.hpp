@@ -56,6 +56,8 @@ struct Options {
   double memory_budget_gib = 0;                ///< 0: 60 % of MemAvailable.
   bool huge_pages = false;
   int accuracy_log2 = 14;
+  /// Rays per batch of each hard-case family in the accuracy step (0: standard workload only).
+  int hard_case_rays = 256;
   int large_log2 = 0;  ///< 27..30: also one batch of 2^large_log2 rays in chunks (0: none).
 
   std::string json_path, csv_path;
@@ -64,7 +66,11 @@ struct Options {
   // Internal: the child process of the cold/warm build-time measurement (build_time.cpp).
   std::string probe_stage, probe_out, probe_configs;
 
-  /// Every combination of the filters, in a fixed order.
+  /// --quick: the representative spread of variants (filtered by any explicit --methods, ...);
+  /// empty otherwise.
+  std::vector<Variant> spread;
+
+  /// The spread under --quick, else every combination of the filters, in a fixed order.
   std::vector<Variant> variants() const;
 };
 
