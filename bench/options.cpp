@@ -18,6 +18,7 @@ std::string Variant::label() const {
 }
 
 std::vector<Variant> Options::variants() const {
+  if (quick) return spread;
   std::vector<Variant> out;
   for (refract::Layout layout : layouts)
     for (refract::Precision precision : precisions) {
@@ -32,6 +33,35 @@ std::vector<Variant> Options::variants() const {
 }
 
 namespace {
+
+// --quick's variants: a spread that shows what accuracy costs, not a product of filters (a
+// product of the few filters that fit in two minutes showed only stable float variants, whose
+// errors on the standard workload all lie within 5 %). Each dimension is varied around one
+// reference variant, heckbert stable float planar r16 with the library's stores:
+//  * form x every precision tier, for Heckbert's formula (what each tier and form costs),
+//  * form for Whitted's and the third formula in float (the stability cost of each method),
+//  * the layout: packed, and the compact half and oct32 encodings,
+//  * the stores: cached instead of the library's choice (streaming at 2^24).
+// Keep the --quick help text and docs/benchmark.md in step with this list.
+std::vector<Variant> quick_spread() {
+  using refract::Form;
+  using refract::Layout;
+  using refract::Method;
+  using refract::Precision;
+  std::vector<Variant> s;
+  for (Precision p : {Precision::float_fast, Precision::float32, Precision::float_correct,
+                      Precision::mixed, Precision::float64})
+    for (Form f : {Form::textbook, Form::stable})
+      s.push_back({Method::heckbert, f, p, Layout::planar, 16});
+  for (Method m : {Method::whitted, Method::other})
+    for (Form f : {Form::textbook, Form::stable})
+      s.push_back({m, f, Precision::float32, Layout::planar, 16});
+  for (Layout l : {Layout::packed, Layout::half, Layout::oct32})
+    s.push_back({Method::heckbert, Form::stable, Precision::float32, l, 16});
+  s.push_back({Method::heckbert, Form::stable, Precision::float32, Layout::planar, 16,
+               refract::TraceOptions::Streaming::never});
+  return s;
+}
 
 template <class T, class Parse>
 std::vector<T> parse_list(const std::vector<std::string>& items, Parse parse, const char* what) {
@@ -104,7 +134,7 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
              "Output stores, one variant each: auto (the library's choice: streaming stores "
              "for 8/16 rays per work-item where a launch outgrows a quarter of the cache), always, "
              "never "
-             "(default auto; --quick: auto,never)")
+             "(default auto; --quick: auto, and never for one variant)")
           ->delimiter(',')
           ->capture_default_str()
           ->check(CLI::IsMember({"auto", "always", "never"}));
@@ -122,20 +152,29 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
   app.add_option("--eta2", o.eta2, "Index of medium 2")->capture_default_str();
   app.add_option("--seed", o.seed, "Seed of the ray generator")->capture_default_str();
   app.add_flag("--quick", o.quick,
-               "Under 2 minutes: heckbert/other stable float,float-fast packed/planar with 16 "
-               "rays per work-item, streaming and cached stores, 2^16, 2^20 and 2^24 rays, "
-               "peers at every size");
+               "Under 2 minutes, what accuracy costs: heckbert textbook and stable at every "
+               "precision tier, whitted and other textbook and stable in float, all planar with "
+               "16 rays per work-item; heckbert stable float r16 also packed, half, oct32 and "
+               "planar with cached stores; 2^16, 2^20 and 2^24 rays, peers at every size "
+               "(--methods, --forms, --precisions, --layouts, --rays-per-item, --streaming "
+               "narrow this spread)");
   app.add_flag("!--no-kernel", o.kernels, "Skip the kernel variants (peers and roofline only)");
   app.add_flag("!--no-end-to-end", o.end_to_end, "Skip end-to-end (host arrays) timing");
   app.add_flag("!--no-peers", o.peers, "Skip the C++ and glm peers");
   app.add_flag("!--no-roofline", o.roofline, "Skip the memory roofline");
   app.add_flag("!--no-launch", o.launch, "Skip the launch-cost measurement");
   app.add_flag("!--no-build", o.build, "Skip the cold/warm build-time measurement");
-  app.add_flag("!--no-accuracy", o.accuracy, "Skip the max angle error per variant");
+  app.add_flag("!--no-accuracy", o.accuracy,
+               "Skip the accuracy per variant (standard workload and hard cases)");
   app.add_option("--accuracy-log2", o.accuracy_log2,
                  "Rays of the standard workload for the accuracy sample (log2)")
       ->capture_default_str()
       ->check(CLI::Range(4, 22));
+  app.add_option("--hard-case-rays", o.hard_case_rays,
+                 "Rays per batch of each hard-case family for the worst error / (u (1 + kappa)) "
+                 "per variant (0: standard workload only)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65536));
   app.add_option("--build-probe", o.build_probe,
                  "Configurations of the cold/warm build measurement: representative (one per "
                  "precision), all (every variant) or none")
@@ -182,16 +221,18 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
     };
     pick(o_sizes, sizes, {"16", "20", "24"},
          {"10", "12", "14", "16", "18", "20", "22", "24", "26"});
-    pick(o_methods, methods, {"heckbert", "other"}, {"heckbert", "whitted", "other"});
-    pick(o_forms, forms, {"stable"}, {"textbook", "stable"});
-    pick(o_prec, precisions, {"float", "float-fast"},
+    // Under --quick these lists are what the spread holds (they filter it), ordered so that
+    // the build probe's representative configuration (first method, form and layout, last
+    // rays per item, each precision) is one of its variants.
+    pick(o_methods, methods, {"heckbert", "whitted", "other"}, {"heckbert", "whitted", "other"});
+    pick(o_forms, forms, {"stable", "textbook"}, {"textbook", "stable"});
+    pick(o_prec, precisions, {"float-fast", "float", "float-correct", "mixed", "double"},
          {"float-fast", "float", "float-correct", "mixed", "double"});
     std::vector<std::string> every_layout;
     for (const refract::LayoutInfo& l : refract::layout_table) every_layout.emplace_back(l.name);
-    pick(o_layouts, layouts, {"packed", "planar"}, every_layout);
+    pick(o_layouts, layouts, {"planar", "packed", "half", "oct32"}, every_layout);
     if (o_rpi->count() == 0) rpi = o.quick ? std::vector<int>{16} : std::vector<int>{1, 4, 8, 16};
     if (o_repeats->count() == 0 && o.quick) o.repeats = 5;
-    // --quick shows what streaming stores give: each variant also with cached stores.
     if (o_streaming->count() == 0 && o.quick) streaming = {"auto", "never"};
 
     for (const std::string& s : sizes) {
@@ -227,6 +268,20 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
                                   : refract::TraceOptions::Streaming::automatic;
       if (std::find(o.streaming.begin(), o.streaming.end(), mode) == o.streaming.end())
         o.streaming.push_back(mode);
+    }
+    if (o.quick) {
+      auto has = [](const auto& list, const auto& value) {
+        return std::find(list.begin(), list.end(), value) != list.end();
+      };
+      for (const Variant& v : quick_spread())
+        if (has(o.methods, v.method) && has(o.forms, v.form) && has(o.precisions, v.precision) &&
+            has(o.layouts, v.layout) && has(o.rays_per_item, v.rays_per_item) &&
+            has(o.streaming, v.streaming))
+          o.spread.push_back(v);
+      if (o.spread.empty())
+        throw CLI::ValidationError("--quick",
+                                   "no variant of the quick spread passes these filters (without "
+                                   "--quick they select every combination)");
     }
     if (!(o.eta1 > 0) || !(o.eta2 > 0))
       throw CLI::ValidationError("--eta1/--eta2", "refractive indices must be positive");
