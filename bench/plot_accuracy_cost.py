@@ -1,153 +1,509 @@
 #!/usr/bin/python3
-"""Accuracy against cost of every refract kernel variant, from refract-bench's --json output.
+"""What accuracy costs in time, per refract kernel variant, from refract-bench's --json output.
 
-Draws max angle error (radians, log scale) against kernel-only Mrays/s at one batch size
-(default 2^24 rays), marks the Pareto front (no other variant is both faster and more accurate),
-writes a PNG, and prints the same data as a markdown table.
+Two panels share the speed axis (kernel-only Mrays/s at the largest batch size run, default; a
+horizontal bar spans the fastest and slowest sample):
+  top:    max angle error on the standard workload (random rays; every form within ~2 ulp),
+  bottom: worst angle error / (u (1 + kappa)) over the hard-case families (grazing, eta near 1,
+          critical angle, ...: where textbook and stable forms part; kappa is the conditioning of
+          refraction at each ray, u the storage's unit roundoff).
+Marker = method, colour = precision tier, filled = stable form, hollow = textbook form; the tag
+beside each point is its layout, rays per work-item and stores. Points no other variant beats
+in both speed and that panel's error (the Pareto front) are labelled by name.
+
+Writes the PNG and, next to it (same name, .md), a markdown table of the same data with the cost
+of stability per method: stable over textbook kernel time for the same method, precision, layout,
+rays per work-item and stores, in cache (the smallest size run >= 2^16) and at the largest size.
+The table is printed too.
 
     /usr/bin/python3 bench/plot_accuracy_cost.py bench.json -o accuracy_cost.png [--log2 24]
-        [--end-to-end] [--triad rounds|start]
-
-Variants whose max_angle_error is null (a bench built without the exact reference) are listed in
-the table and drawn on a separate strip at the bottom of the plot.
+        [--cache-log2 16] [--end-to-end]
 """
 import argparse
 import json
 import math
+import os
 import sys
+import tempfile
+
+METHOD_MARKERS = {"heckbert": "o", "whitted": "s", "other": "^"}
+PRECISION_COLOURS = {"float-fast": "tab:red", "float": "tab:blue", "float-correct": "tab:green",
+                     "mixed": "tab:purple", "double": "tab:brown"}
+LAYOUT_TAGS = {"planar": "pl", "packed": "pk", "xyzw": "xw", "half": "h", "oct32": "oct"}
+STORE_TAGS = {"auto": "", "always": "s", "never": "c"}
+STORE_WORDS = {"auto": "the library's stores", "always": "streamed stores",
+               "never": "cached stores"}
 
 
-def load(path, log2, speed_key):
-    with open(path, encoding="utf-8") as f:
-        doc = json.load(f)
-    records = doc["records"] if isinstance(doc, dict) else doc
+class InputError(Exception):
+    """The JSON lacks something the plot needs; the message says what."""
+
+
+def fail(message):
+    sys.exit(f"plot_accuracy_cost.py: {message}")
+
+
+def load(path):
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = json.load(f)
+    except (OSError, json.JSONDecodeError) as e:
+        raise InputError(f"cannot read {path}: {e}") from e
+    if not isinstance(doc, dict) or not isinstance(doc.get("records"), list):
+        raise InputError(f"{path} is not refract-bench --json output (no \"records\" list)")
+    kernels = [r for r in doc["records"]
+               if isinstance(r, dict) and r.get("kind") == "kernel"
+               and isinstance(r.get("log2_rays"), int)]
+    if not kernels:
+        raise InputError(f"{path} has no kernel records (was it run with --no-kernel?)")
+    return doc.get("meta", {}), kernels
+
+
+def number(r, key):
+    v = r.get(key)
+    return v if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) \
+        else None
+
+
+def variant_key(r):
+    return r["name"]
+
+
+def rows_at(kernels, log2, speed_prefix):
+    """One row per variant measured at 2^log2 rays."""
     rows = []
-    for r in records:
-        if r.get("kind") != "kernel" or r.get("log2_rays") != log2:
+    time_key = "kernel" if speed_prefix == "" else "end_to_end"
+    for r in kernels:
+        if r["log2_rays"] != log2:
             continue
-        speed = r.get(speed_key)
+        speed = number(r, speed_prefix + "mrays_per_s")
         if speed is None:
             continue
+        n = r.get("n_rays") or 2 ** log2
+        t_min, t_max = number(r, time_key + "_min_s"), number(r, time_key + "_max_s")
         rows.append({
-            "name": r["name"],
-            "method": r["method"],
-            "form": r["form"],
-            "precision": r["precision"],
-            "layout": r["layout"],
-            "rays_per_item": r["rays_per_item"],
+            "name": r["name"], "method": r.get("method"), "form": r.get("form"),
+            "precision": r.get("precision"), "layout": r.get("layout"),
+            "rays_per_item": r.get("rays_per_item"), "streaming": r.get("streaming") or "auto",
             "speed": speed,
-            "fraction": r.get("roofline_fraction" if speed_key == "mrays_per_s"
-                              else "end_to_end_roofline_fraction"),
-            "gbytes_per_s": r.get("gbytes_per_s" if speed_key == "mrays_per_s"
-                                  else "end_to_end_gbytes_per_s"),
-            "error": r.get("max_angle_error"),
-            "error_eps": r.get("max_angle_error_eps"),
+            "speed_lo": n / t_max / 1e6 if t_max else speed,
+            "speed_hi": n / t_min / 1e6 if t_min else speed,
+            "standard": number(r, "max_angle_error"),
+            "standard_eps": number(r, "max_angle_error_eps"),
+            "hard": number(r, "hard_max_conditioned_error"),
+            "hard_family": r.get("hard_worst_family") or "",
+            "bound": number(r, "hard_conditioned_bound"),
+            "hard_bad": sum(r.get(k) or 0 for k in
+                            ("hard_nan_count", "hard_tir_misclassified", "hard_side_errors")),
+            "hard_nan": r.get("hard_nan_count") or 0,
+            "hard_tir": r.get("hard_tir_misclassified") or 0,
+            "hard_side": r.get("hard_side_errors") or 0,
+            "kernel_s": number(r, "kernel_s"),
         })
-    return doc.get("meta", {}) if isinstance(doc, dict) else {}, rows
+    return rows
 
 
-def pareto(rows):
-    """Indices of rows on the front: faster than every row at least as accurate."""
-    measured = [i for i, r in enumerate(rows) if r["error"] is not None]
-    # Fastest first; a row is on the front if its error is below every faster row's error.
-    measured.sort(key=lambda i: (-rows[i]["speed"], rows[i]["error"]))
-    front, best_error = set(), math.inf
+def check_accuracy_fields(kernels, path):
+    missing = [k for k in ("max_angle_error", "hard_max_conditioned_error")
+               if not any(k in r for r in kernels)]
+    if missing:
+        raise InputError(
+            f"{path}: the kernel records have no {' or '.join(missing)} field: the plot needs a "
+            "refract-bench built from this tree (hard-case accuracy per variant), run without "
+            "--no-accuracy and with --hard-case-rays > 0")
+    for k, why in (("max_angle_error", "run with --no-accuracy?"),
+                   ("hard_max_conditioned_error", "run with --no-accuracy or --hard-case-rays 0?")):
+        if not any(number(r, k) is not None for r in kernels):
+            raise InputError(f"{path}: every kernel record has {k} = null ({why}): that panel "
+                             "would be empty")
+
+
+def pareto(rows, key):
+    """Indices of rows on the front of (speed up, rows[key] down): no row is at least as fast and
+    at least as accurate and strictly better in one of them."""
+    measured = [i for i, r in enumerate(rows) if r[key] is not None]
+    front = set()
     for i in measured:
-        if rows[i]["error"] < best_error:
+        a = rows[i]
+        dominated = any(
+            rows[j]["speed"] >= a["speed"] and rows[j][key] <= a[key]
+            and (rows[j]["speed"] > a["speed"] or rows[j][key] < a[key])
+            for j in measured if j != i)
+        if not dominated:
             front.add(i)
-            best_error = rows[i]["error"]
     return front
 
 
-def markdown(rows, front, log2, speed_label):
-    out = [f"| variant | {speed_label} at 2^{log2} | of triad | max angle error (rad) | (eps) | Pareto |",
-           "|---|---:|---:|---:|---:|:-:|"]
-    order = sorted(range(len(rows)), key=lambda i: -rows[i]["speed"])
-    for i in order:
+def tag(r):
+    """Layout, rays per work-item and stores, short: 'pl16', 'pk16', 'h16', 'pl16c'."""
+    return (LAYOUT_TAGS.get(r["layout"], r["layout"] or "?") + str(r["rays_per_item"])
+            + STORE_TAGS.get(r["streaming"], "?"))
+
+
+def fmt_speed(r):
+    return f"{r['speed']:.0f} [{r['speed_lo']:.0f}–{r['speed_hi']:.0f}]"
+
+
+def fmt(v, spec):
+    return "n/a" if v is None else format(v, spec)
+
+
+def stability_cost(kernels, sizes, speed_prefix):
+    """Stable/textbook time ratio per (method, precision, layout, r, stores) at each size."""
+    time_key = "kernel" if speed_prefix == "" else "end_to_end"
+    by = {}
+    for r in kernels:
+        t = number(r, time_key + "_s")
+        if t is None or r["log2_rays"] not in sizes:
+            continue
+        key = (r.get("method"), r.get("precision"), r.get("layout"), r.get("rays_per_item"),
+               r.get("streaming") or "auto")
+        by.setdefault(key, {}).setdefault(r["log2_rays"], {})[r.get("form")] = (
+            t, number(r, time_key + "_min_s") or t, number(r, time_key + "_max_s") or t)
+    out = []
+    for key, per_size in by.items():
+        cells = {}
+        for s in sizes:
+            forms = per_size.get(s, {})
+            if "stable" in forms and "textbook" in forms:
+                st, tb = forms["stable"], forms["textbook"]
+                # The range pairs the extremes: the fastest stable sample against the slowest
+                # textbook one and the other way round, so noise shows as a wide range.
+                cells[s] = (st[0] / tb[0], st[1] / tb[2], st[2] / tb[1])
+        if cells:
+            out.append((key, cells))
+    out.sort(key=lambda kc: (list(METHOD_MARKERS).index(kc[0][0])
+                             if kc[0][0] in METHOD_MARKERS else 9,
+                             list(PRECISION_COLOURS).index(kc[0][1])
+                             if kc[0][1] in PRECISION_COLOURS else 9, str(kc[0][2:])))
+    return out
+
+
+def markdown(rows, fronts, log2, speed_label, costs, cost_sizes, meta, command):
+    lines = [f"# What accuracy costs: refract kernel variants at 2^{log2} rays", ""]
+    if meta.get("device_name") or meta.get("command_line"):
+        lines.append(f"Device: {meta.get('device', meta.get('device_name', '?'))}.  ")
+        lines.append(f"Bench: `{meta.get('command_line', '?')}`.  ")
+    lines.append(f"Plot and table: `{command}`.")
+    lines.append("")
+    lines.append(
+        "Standard error: max angle error (radians) on the standard workload. Hard cases: worst "
+        "angle error / (u (1 + kappa)) over the hard-case families (family in brackets; "
+        "non-unit counted for whitted only, absurd ratios for NaN only); the tests' bound for a "
+        "stable form of that tier beside it. Pareto: not beaten in both speed and that error by "
+        "another variant (std = standard workload panel, hard = hard-case panel). "
+        f"{speed_label}: median [slowest–fastest sample].")
+    lines.append("")
+    lines.append(f"| variant | {speed_label} at 2^{log2} | standard error (rad) | "
+                 "hard cases / (u(1+κ)) | bound | NaN / TIR miss / wrong side | Pareto |")
+    lines.append("|---|---:|---:|---:|---:|---:|:-:|")
+    for i in sorted(range(len(rows)), key=lambda i: -rows[i]["speed"]):
         r = rows[i]
-        err = "n/a" if r["error"] is None else f"{r['error']:.3e}"
-        eps = "n/a" if r["error_eps"] is None else f"{r['error_eps']:.2f}"
-        frac = "n/a" if r["fraction"] is None else f"{r['fraction']:.2f}"
-        out.append(f"| {r['name']} | {r['speed']:.0f} | {frac} | {err} | {eps} | "
-                   f"{'yes' if i in front else ''} |")
-    return "\n".join(out)
+        hard = "n/a" if r["hard"] is None else f"{r['hard']:.3g} ({r['hard_family']})"
+        bad = f"{r['hard_nan']} / {r['hard_tir']} / {r['hard_side']}" if r["hard"] is not None \
+            else "n/a"
+        on = ", ".join(n for n, f in (("std", fronts["standard"]), ("hard", fronts["hard"]))
+                       if i in f)
+        lines.append(f"| {r['name']} | {fmt_speed(r)} | {fmt(r['standard'], '.3e')} | {hard} | "
+                     f"{fmt(r['bound'], 'g')} | {bad} | {on} |")
+    lines.append("")
+    lines.append("## Cost of stability per method")
+    lines.append("")
+    if not costs:
+        lines.append("No variant was run in both forms with everything else equal: no ratio.")
+    else:
+        lines.append(
+            "Stable over textbook kernel time (above 1: stability costs time), same method, "
+            "precision, layout, rays per work-item and stores; median ratio [range pairing the "
+            "extreme samples].")
+        lines.append("")
+        head = " | ".join(f"stable/textbook at 2^{s}" + (" (in cache)" if s == cost_sizes[0]
+                                                         and len(cost_sizes) > 1 else "")
+                          for s in cost_sizes)
+        lines.append(f"| method | precision | layout, r, stores | {head} |")
+        lines.append("|---|---|---|" + "---:|" * len(cost_sizes))
+        for (m, p, l, rpi, st), cells in costs:
+            vals = " | ".join(
+                f"{cells[s][0]:.2f} [{cells[s][1]:.2f}–{cells[s][2]:.2f}]" if s in cells
+                else "n/a" for s in cost_sizes)
+            lines.append(f"| {m} | {p} | {l} r{rpi}, {STORE_WORDS.get(st, st)} | {vals} |")
+    return "\n".join(lines) + "\n"
 
 
-def plot(rows, front, meta, log2, speed_label, path):
+def use_log(values):
+    """Log scale where the values span more than a factor of 20 (else it only squeezes them)."""
+    v = [x for x in values if x is not None and x > 0]
+    return len(v) > 1 and max(v) / min(v) > 20
+
+
+def place_labels(ax, renderer, items, taken, fontsize):
+    """Greedy placement: each (x, y, text, colour, leader) goes to the nearest of many offsets around its
+    point whose text box overlaps no box placed before (the points' own boxes included) and stays
+    inside the axes; the last resort is the nearest offset. Far labels, and those asking for one
+    (names: a name must point at its point unambiguously), get a leader line."""
+    offsets = sorted(((dx, dy) for dx in (8, -8, 30, -30, 60, -60)
+                      for dy in range(-150, 151, 12)),
+                     key=lambda o: abs(o[0]) / 2 + abs(o[1] - 2))
+    frame = ax.get_window_extent(renderer)
+    for x, y, text, colour, wants_leader in items:
+        chosen = offsets[0]
+        for dx, dy in offsets:
+            a = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy),
+                            fontsize=fontsize, ha="left" if dx > 0 else "right", va="bottom")
+            a.draw(renderer)  # an annotation has no extent before it is drawn once
+            box = a.get_window_extent(renderer).expanded(1.04, 1.15)
+            a.remove()
+            if frame.contains(box.x0, box.y0) and frame.contains(box.x1, box.y1) and \
+                    not any(box.overlaps(t) for t in taken):
+                chosen = (dx, dy)
+                break
+        dx, dy = chosen
+        leader = wants_leader or abs(dy) > 14 or abs(dx) > 8
+        a = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy),
+                        fontsize=fontsize, color=colour, ha="left" if dx > 0 else "right",
+                        va="bottom", zorder=5,
+                        arrowprops={"arrowstyle": "-", "color": "0.6", "lw": 0.4, "shrinkA": 0,
+                                    "shrinkB": 3} if leader else None)
+        a.draw(renderer)
+        t = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy),
+                        fontsize=fontsize, ha="left" if dx > 0 else "right", va="bottom")
+        t.draw(renderer)
+        taken.append(t.get_window_extent(renderer).expanded(1.04, 1.15))
+        t.remove()
+
+
+def plot(rows, fronts, meta, log2, speed_label, path, peers):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(10, 6.5))
-    markers = {"packed": "o", "xyzw": "s", "planar": "^", "half": "D", "oct32": "v"}
-    colours = {"float-fast": "tab:red", "float": "tab:blue", "float-correct": "tab:green",
-               "mixed": "tab:purple", "double": "tab:brown"}
-    measured = [r["error"] for r in rows if r["error"] is not None and r["error"] > 0]
-    floor = min(measured) / 10 if measured else 1e-8
-    for i, r in enumerate(rows):
-        y = r["error"] if r["error"] is not None and r["error"] > 0 else floor
-        colour = colours.get(r["precision"], "black")
-        ax.scatter(r["speed"], y, marker=markers.get(r["layout"], "P"), edgecolors=colour,
-                   facecolors="none" if r["form"] == "textbook" else colour,
-                   s=70 if i in front else 35, linewidths=1.2, zorder=3)
-    ordered = sorted(front, key=lambda i: rows[i]["speed"])
-    if ordered:
-        ax.step([rows[i]["speed"] for i in ordered], [rows[i]["error"] for i in ordered],
-                where="post", color="gray", linestyle="--", zorder=2, label="Pareto front")
-        # Staggered labels: front points often sit close together.
-        for j, i in enumerate(ordered):
-            ax.annotate(rows[i]["name"], (rows[i]["speed"], rows[i]["error"]),
-                        textcoords="offset points", xytext=(-6, 6 + 11 * (j % 3)), fontsize=7,
-                        ha="right", arrowprops={"arrowstyle": "-", "color": "gray", "lw": 0.5})
-    ax.set_yscale("log")
-    ax.set_xlabel(f"{speed_label} at 2^{log2} rays")
-    ax.set_ylabel("max angle error, radians (standard workload)")
-    device = meta.get("device_name", "")
-    ax.set_title(f"refract: accuracy against cost, {device}".strip(", "))
     from matplotlib.lines import Line2D
-    handles = [Line2D([], [], marker=m, linestyle="", color="black", label=l)
-               for l, m in markers.items()]
-    handles += [Line2D([], [], marker="o", linestyle="", color=c, label=p)
-                for p, c in colours.items()]
-    handles += [Line2D([], [], marker="o", linestyle="", color="black", markerfacecolor="none",
-                       label="textbook form (hollow)")]
-    if ordered:
-        handles.append(Line2D([], [], color="gray", linestyle="--", label="Pareto front"))
-    if any(r["error"] is None for r in rows):
-        ax.axhline(floor, color="lightgray", linewidth=0.8)
-        ax.text(ax.get_xlim()[0], floor, " error not measured", fontsize=7, va="bottom")
-    ax.legend(handles=handles, fontsize=7, loc="best")
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    from matplotlib.patches import Patch
+
+    panels = [("standard", "max angle error, radians\n(standard workload: random rays)"),
+              ("hard", "worst angle error / (u (1 + κ))\n(hard-case families)")]
+    fig, axes = plt.subplots(2, 1, figsize=(11, 10), sharex=True)
+    many = len(rows) > 40  # tags on every point only while they stay readable
+    # The most common layout/rays/stores goes untagged (the legend says which): a spread varies
+    # one thing at a time, so most points share it and their tags would only crowd the others.
+    tags = [tag(r) for r in rows]
+    common = max(set(tags), key=tags.count)
+    common_row = rows[tags.index(common)]
+    for ax, (key, ylabel) in zip(axes, panels):
+        drawn = [r for r in rows if r[key] is not None and r[key] > 0]
+        for r in drawn:
+            colour = PRECISION_COLOURS.get(r["precision"], "black")
+            ax.errorbar(r["speed"], r[key],
+                        xerr=[[r["speed"] - r["speed_lo"]], [r["speed_hi"] - r["speed"]]],
+                        fmt="none", ecolor=colour, elinewidth=0.8, alpha=0.5, capsize=2, zorder=2)
+            ax.scatter(r["speed"], r[key], marker=METHOD_MARKERS.get(r["method"], "P"),
+                       edgecolors=colour, linewidths=1.4, s=60, zorder=3,
+                       facecolors="none" if r["form"] == "textbook" else colour)
+            if key == "hard" and r["hard_bad"]:
+                ax.scatter(r["speed"], r[key], marker="x", color="black", s=18, linewidths=0.9,
+                           zorder=4)
+        front = sorted((i for i in fronts[key] if rows[i][key] is not None and rows[i][key] > 0),
+                       key=lambda i: rows[i]["speed"])
+        if len(front) > 1:
+            ax.step([rows[i]["speed"] for i in front], [rows[i][key] for i in front],
+                    where="pre", color="0.5", linestyle="--", linewidth=0.9, zorder=1)
+        if key == "hard":
+            bounds = sorted({r["bound"] for r in rows if r["bound"]})
+            if bounds:
+                ax.axhspan(ax.get_ylim()[0] if not use_log([r[key] for r in drawn]) else 1e-3,
+                           bounds[-1], color="tab:green", alpha=0.07, zorder=0)
+        if use_log([r[key] for r in drawn]):
+            ax.set_yscale("log")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="major", alpha=0.3)
+        if peers:
+            name, speed = peers
+            ax.axvline(speed, color="0.3", linestyle=":", linewidth=1, zorder=1)
+        vals = [r[key] for r in drawn]
+        if ax.get_yscale() == "log" and vals:
+            ax.set_ylim(min(vals) / 4, max(vals) * 6)
+    speeds = [v for r in rows for v in (r["speed_lo"], r["speed_hi"])]
+    if use_log(speeds):
+        axes[1].set_xscale("log")
+    else:
+        span = max(speeds) - min(speeds)
+        axes[1].set_xlim(max(0, min(speeds) - 0.08 * span), max(speeds) + 0.22 * span)
+    axes[1].set_xlabel(f"{speed_label} at 2^{log2} rays (bar: slowest to fastest sample)")
+    device = meta.get("device_name", "")
+    fig.suptitle(f"refract: what accuracy costs in time — {len(rows)} variants, {device}".strip(),
+                 fontsize=12)
+
+    # Labels after the scales are final: names on the Pareto front, tags elsewhere.
+    fig.tight_layout(rect=(0, 0, 0.78, 0.97))
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax, (key, _) in zip(axes, panels):
+        taken = []
+        for r in rows:
+            if r[key] is not None and r[key] > 0:
+                x, y = ax.transData.transform((r["speed"], r[key]))
+                from matplotlib.transforms import Bbox
+                taken.append(Bbox([[x - 5, y - 5], [x + 5, y + 5]]))
+        front = sorted(fronts[key], key=lambda i: -rows[i]["speed"])
+        items = [(rows[i]["speed"], rows[i][key], rows[i]["name"], "black", True) for i in front
+                 if rows[i][key] is not None and rows[i][key] > 0]
+        if not many:
+            items += [(r["speed"], r[key], tag(r), "0.35", False) for i, r in enumerate(rows)
+                      if i not in fronts[key] and r[key] is not None and r[key] > 0
+                      and tag(r) != common]
+        place_labels(ax, renderer, items, taken, 7)
+        # Which way is better: towards the lower right.
+        ax.annotate("better:\nfaster, more accurate", xy=(0.985, 0.04), xytext=(0.87, 0.2),
+                    xycoords="axes fraction",
+                    fontsize=8, color="0.3", ha="center",
+                    arrowprops={"arrowstyle": "->", "color": "0.3", "lw": 1.2})
+    axes[0].set_title("standard workload: random rays, where textbook and stable forms coincide",
+                      fontsize=9, loc="left")
+    axes[1].set_title("hard-case families (grazing, η ≈ 1, critical angle, …): where the forms "
+                      "part; κ: conditioning at the ray, u: unit roundoff", fontsize=9, loc="left")
+
+    # The legend lists only what is drawn.
+    present = {k: {r[k] for r in rows} for k in ("method", "precision", "form", "layout",
+                                                  "streaming", "rays_per_item")}
+    handles = [Line2D([], [], linestyle="", label="marker: method")]
+    handles += [Line2D([], [], marker=m, linestyle="", color="black", label=f"  {name}")
+                for name, m in METHOD_MARKERS.items() if name in present["method"]]
+    handles += [Line2D([], [], linestyle="", label="colour: precision tier")]
+    handles += [Line2D([], [], marker="o", linestyle="", color=c, label=f"  {p}")
+                for p, c in PRECISION_COLOURS.items() if p in present["precision"]]
+    handles += [Line2D([], [], linestyle="", label="fill: form")]
+    if "stable" in present["form"]:
+        handles.append(Line2D([], [], marker="o", linestyle="", color="0.3", label="  stable"))
+    if "textbook" in present["form"]:
+        handles.append(Line2D([], [], marker="o", linestyle="", color="0.3",
+                              markerfacecolor="none", label="  textbook (hollow)"))
+    layouts = [f"{LAYOUT_TAGS.get(l, l)} {l}" for l in LAYOUT_TAGS if l in present["layout"]]
+    stores = [f"{STORE_TAGS[s]} {STORE_WORDS[s]}" for s in ("always", "never")
+              if s in present["streaming"]]
+    rpis = sorted(present["rays_per_item"])
+    tag_lines = ["tag: layout, rays/item, stores"] + [f"  {x}" for x in layouts] + \
+        [f"  number = rays per work-item ({', '.join(map(str, rpis))})"] + \
+        [f"  {x}" for x in stores] + \
+        (["  no letter: the library's stores"] if len(present["streaming"]) > 1 else []) + \
+        [f"  no tag: {common} = {common_row['layout']}, r{common_row['rays_per_item']},",
+         f"    {STORE_WORDS.get(common_row['streaming'], common_row['streaming'])}"]
+    if many:
+        tag_lines[0] = "names on the Pareto front only (table: all)"
+        tag_lines = tag_lines[:1]
+    handles += [Line2D([], [], linestyle="", label=t) for t in tag_lines]
+    handles.append(Line2D([], [], color="0.5", linestyle="--", label="Pareto front (labelled)"))
+    handles.append(Line2D([], [], color="0.5", marker="|", markersize=8, linestyle="-",
+                          linewidth=0.8, label="slowest–fastest sample"))
+    if any(r["hard_bad"] for r in rows if r["hard"] is not None):
+        handles.append(Line2D([], [], marker="x", linestyle="", color="black",
+                              label="NaN, TIR miss or wrong side\non the hard cases"))
+    bounds = sorted({r["bound"] for r in rows if r["bound"]})
+    if bounds:
+        b = f"{bounds[0]:g}" if len(bounds) == 1 else f"{bounds[0]:g}–{bounds[-1]:g}"
+        handles.append(Patch(color="tab:green", alpha=0.15,
+                             label=f"tests' bound for stable forms\n(≤ {b} u(1+κ) by tier)"))
+    if peers:
+        handles.append(Line2D([], [], color="0.3", linestyle=":",
+                              label=f"fastest C++ peer: {peers[0]},\n{peers[1]:.0f} Mrays/s "
+                                    "(host loop)"))
+    leg = fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.78, 0.93),
+                     fontsize=8, frameon=False, handlelength=1.5)
+    for text, h in zip(leg.get_texts(), handles):
+        if isinstance(h, Line2D) and h.get_marker() in ("None", None, "") and \
+                h.get_linestyle() in ("None", "", " ") and not text.get_text().startswith("  "):
+            text.set_fontweight("bold")
+
+    # A half-written PNG must never replace a good one: write beside it, then rename.
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(suffix=".png", prefix=".accuracy_cost.", dir=directory)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        publish(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    plt.close(fig)
+
+
+def publish(tmp, path):
+    """Gives the finished temporary file the mode a plain open() would and renames it into place
+    (mkstemp makes it private)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
+
+
+def write_text(path, text):
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(suffix=".md", prefix=".accuracy_cost.", dir=directory)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        publish(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def fastest_peer(doc_records, log2):
+    best = None
+    for r in doc_records:
+        if r.get("kind") == "peer" and r.get("log2_rays") == log2 and number(r, "mrays_per_s"):
+            if best is None or r["mrays_per_s"] > best[1]:
+                best = (r["name"], r["mrays_per_s"])
+    return best
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("json", help="refract-bench --json output")
-    p.add_argument("-o", "--output", default="accuracy_cost.png", help="PNG to write")
-    p.add_argument("--log2", type=int, default=24, help="batch size, log2 rays (default 24)")
+    p.add_argument("-o", "--output", default="accuracy_cost.png",
+                   help="PNG to write; the table goes next to it with .md")
+    p.add_argument("--log2", type=int, help="batch size of the speed axis, log2 rays "
+                   "(default: the largest size run)")
+    p.add_argument("--cache-log2", type=int, help="in-cache size of the stability cost "
+                   "(default: the smallest size run >= 2^16)")
     p.add_argument("--end-to-end", action="store_true",
-                   help="use end-to-end Mrays/s instead of kernel-only")
-    p.add_argument("--triad", choices=["rounds", "start"], default="rounds",
-                   help="fraction of the triad measured in the same rounds (default) or at the "
-                        "start of the run (meta.roofline_triad_gbytes_per_s)")
+                   help="use end-to-end Mrays/s (host arrays) instead of kernel-only")
+    p.add_argument("--no-peer", action="store_true", help="do not draw the fastest C++ peer")
     args = p.parse_args()
-    speed_key = "end_to_end_mrays_per_s" if args.end_to_end else "mrays_per_s"
+    speed_prefix = "end_to_end_" if args.end_to_end else ""
     speed_label = "end-to-end Mrays/s" if args.end_to_end else "kernel-only Mrays/s"
-    meta, rows = load(args.json, args.log2, speed_key)
-    if not rows:
-        sys.exit(f"{args.json}: no kernel records at 2^{args.log2} rays "
-                 "(run refract-bench with that size in --sizes)")
-    if args.triad == "start":
-        triad = meta.get("roofline_triad_gbytes_per_s")
-        for r in rows:
-            r["fraction"] = (None if not triad or r["gbytes_per_s"] is None
-                             else r["gbytes_per_s"] / triad)
-    front = pareto(rows)
-    plot(rows, front, meta, args.log2, speed_label, args.output)
-    print(markdown(rows, front, args.log2, speed_label))
-    print(f"\nwrote {args.output}", file=sys.stderr)
+    try:
+        meta, kernels = load(args.json)
+        check_accuracy_fields(kernels, args.json)
+        sizes = sorted({r["log2_rays"] for r in kernels})
+        log2 = args.log2 if args.log2 is not None else sizes[-1]
+        rows = rows_at(kernels, log2, speed_prefix)
+        if not rows:
+            raise InputError(f"{args.json}: no kernel record at 2^{log2} rays has "
+                             f"{speed_prefix}mrays_per_s (sizes run: "
+                             f"{', '.join(f'2^{s}' for s in sizes)})")
+        if not any(r["standard"] is not None for r in rows) or \
+                not any(r["hard"] is not None for r in rows):
+            raise InputError(f"{args.json}: no variant at 2^{log2} rays has both accuracy "
+                             "figures (max_angle_error, hard_max_conditioned_error)")
+        out_dir = os.path.dirname(os.path.abspath(args.output))
+        if not os.path.isdir(out_dir):
+            raise InputError(f"the output folder {out_dir} does not exist")
+    except InputError as e:
+        fail(str(e))
+    cache = args.cache_log2 if args.cache_log2 is not None else \
+        next((s for s in sizes if s >= 16), sizes[0])
+    cost_sizes = sorted({cache, log2})
+    fronts = {"standard": pareto(rows, "standard"), "hard": pareto(rows, "hard")}
+    costs = stability_cost(kernels, cost_sizes, speed_prefix)
+    with open(args.json, encoding="utf-8") as f:
+        records = json.load(f)["records"]
+    peers = None if args.no_peer or args.end_to_end else fastest_peer(records, log2)
+    table_path = os.path.splitext(args.output)[0] + ".md"
+    command = "/usr/bin/python3 bench/plot_accuracy_cost.py " + " ".join(sys.argv[1:])
+    text = markdown(rows, fronts, log2, speed_label, costs, cost_sizes, meta, command)
+    plot(rows, fronts, meta, log2, speed_label, args.output, peers)
+    write_text(table_path, text)
+    print(text)
+    print(f"wrote {args.output} and {table_path}", file=sys.stderr)
 
 
 if __name__ == "__main__":
