@@ -3,9 +3,14 @@
 # CPU unless REFRACT_DEVICE_TYPE / REFRACT_PLATFORM / REFRACT_DEVICE say otherwise):
 #  1. lists the OpenCL devices,
 #  2. traces a generated batch of a million rays and summarises what came out,
-#  3. runs the quick benchmark (refract-bench --quick, under two minutes): speed against the memory
-#     roofline and the C++ a user would write instead, and what accuracy costs in time (a table
-#     and build/main-job/accuracy_cost.png).
+#  3. runs the quick benchmark (refract-bench --quick, under two minutes): a spread of 18 kernel
+#     variants chosen to show what accuracy costs (Heckbert's formula in both forms at every
+#     precision tier, the other two formulas in both forms, packed/half/oct32 layouts, cached
+#     stores), their speed against the memory roofline and the C++ a user would write instead,
+#     and each one's accuracy on random rays and on the hard cases,
+#  4. plots what accuracy costs in time (build/main-job/accuracy_cost.png: error on random rays
+#     and on the hard cases against Mrays/s at 2^24 rays) and prints the same as a table
+#     (build/main-job/accuracy_cost.md), with the time stability costs for each method.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -22,7 +27,7 @@ echo
 echo "== refract-bench --quick"
 build/bench/refract-bench --quick --json "$out/bench.json" --csv "$out/bench.csv"
 echo
-echo "== what accuracy costs in time (max angle error vs Mrays/s at 2^24 rays)"
+echo "== what accuracy costs in time (error on random rays and on the hard cases vs Mrays/s at 2^24 rays)"
 /usr/bin/python3 bench/plot_accuracy_cost.py "$out/bench.json" -o "$out/accuracy_cost.png"
 echo
-echo "Files: $out/trace/*.npy, $out/bench.json, $out/bench.csv, $out/accuracy_cost.png"
+echo "Files: $out/trace/*.npy, $out/bench.json, $out/bench.csv, $out/accuracy_cost.png, $out/accuracy_cost.md"
