@@ -163,7 +163,7 @@ AccuracyResult AccuracyProbe::measure(const Variant& v) {
       std::vector<double> tb;
       try {
         tb = trace(impl_->engine, v, b, status);
-      } catch (const refract::ArgumentError& e) {
+      } catch (const refract::ArgumentError&) {
         // float-fast refuses ratios it could not classify under -cl-finite-math-only.
         r.hard_refused += (r.hard_refused.empty() ? "" : "; ") + b.label;
         continue;

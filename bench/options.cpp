@@ -38,7 +38,9 @@ namespace {
 // product of the few filters that fit in two minutes showed only stable float variants, whose
 // errors on the standard workload all lie within 5 %). Each dimension is varied around one
 // reference variant, heckbert stable float planar r16 with the library's stores:
-//  * form x every precision tier, for Heckbert's formula (what each tier and form costs),
+//  * form x every precision tier, for Heckbert's formula (what each tier and form costs); mixed
+//    and double with 8 rays per work-item, their fastest width (16 double lanes spill: 4x slower
+//    at 2^24, docs/results/mixed.txt), so that the plot shows what the tier costs, not the width,
 //  * form for Whitted's and the third formula in float (the stability cost of each method),
 //  * the layout: packed, and the compact half and oct32 encodings,
 //  * the stores: cached instead of the library's choice (streaming at 2^24).
@@ -52,7 +54,7 @@ std::vector<Variant> quick_spread() {
   for (Precision p : {Precision::float_fast, Precision::float32, Precision::float_correct,
                       Precision::mixed, Precision::float64})
     for (Form f : {Form::textbook, Form::stable})
-      s.push_back({Method::heckbert, f, p, Layout::planar, 16});
+      s.push_back({Method::heckbert, f, p, Layout::planar, refract::needs_fp64(p) ? 8 : 16});
   for (Method m : {Method::whitted, Method::other})
     for (Form f : {Form::textbook, Form::stable})
       s.push_back({m, f, Precision::float32, Layout::planar, 16});
@@ -125,8 +127,9 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
                                        " (default all; the compact half and oct32 "
                                        "layouts store float only)")
                         ->delimiter(',');
-  auto* o_rpi =
-      app.add_option("--rays-per-item", rpi, "1,4,8,16 (default all; --quick: 16)")->delimiter(',');
+  auto* o_rpi = app.add_option("--rays-per-item", rpi,
+                               "1,4,8,16 (default all; --quick: 16, 8 for mixed and double)")
+                    ->delimiter(',');
   std::vector<std::string> streaming{"auto"};
   auto* o_streaming =
       app.add_option(
@@ -154,10 +157,10 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
   app.add_flag("--quick", o.quick,
                "Under 2 minutes, what accuracy costs: heckbert textbook and stable at every "
                "precision tier, whitted and other textbook and stable in float, all planar with "
-               "16 rays per work-item; heckbert stable float r16 also packed, half, oct32 and "
-               "planar with cached stores; 2^16, 2^20 and 2^24 rays, peers at every size "
-               "(--methods, --forms, --precisions, --layouts, --rays-per-item, --streaming "
-               "narrow this spread)");
+               "16 rays per work-item (8 for mixed and double); heckbert stable float r16 also "
+               "packed, half, oct32 and planar with cached stores; 2^16, 2^20 and 2^24 rays, "
+               "peers at every size (--methods, --forms, --precisions, --layouts, "
+               "--rays-per-item, --streaming narrow this spread)");
   app.add_flag("!--no-kernel", o.kernels, "Skip the kernel variants (peers and roofline only)");
   app.add_flag("!--no-end-to-end", o.end_to_end, "Skip end-to-end (host arrays) timing");
   app.add_flag("!--no-peers", o.peers, "Skip the C++ and glm peers");
@@ -231,7 +234,8 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
     std::vector<std::string> every_layout;
     for (const refract::LayoutInfo& l : refract::layout_table) every_layout.emplace_back(l.name);
     pick(o_layouts, layouts, {"planar", "packed", "half", "oct32"}, every_layout);
-    if (o_rpi->count() == 0) rpi = o.quick ? std::vector<int>{16} : std::vector<int>{1, 4, 8, 16};
+    if (o_rpi->count() == 0)
+      rpi = o.quick ? std::vector<int>{8, 16} : std::vector<int>{1, 4, 8, 16};
     if (o_repeats->count() == 0 && o.quick) o.repeats = 5;
     if (o_streaming->count() == 0 && o.quick) streaming = {"auto", "never"};
 
