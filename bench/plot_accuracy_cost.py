@@ -195,7 +195,7 @@ def markdown(rows, fronts, log2, speed_label, costs, cost_sizes, meta, command):
         f"{speed_label}: median [slowest–fastest sample].")
     lines.append("")
     lines.append(f"| variant | {speed_label} at 2^{log2} | standard error (rad) | "
-                 "hard cases / (u(1+κ)) | bound | NaN / TIR miss / wrong side | Pareto |")
+                 "hard cases / (u(1+κ)) | bound | NaN / TIR miss / wrong side | Pareto front |")
     lines.append("|---|---:|---:|---:|---:|---:|:-:|")
     for i in sorted(range(len(rows)), key=lambda i: -rows[i]["speed"]):
         r = rows[i]
@@ -281,7 +281,7 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
 
     panels = [("standard", "max angle error, radians\n(standard workload: random rays)"),
               ("hard", "worst angle error / (u (1 + κ))\n(hard-case families)")]
-    fig, axes = plt.subplots(2, 1, figsize=(11, 10), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(11.5, 10), sharex=True)
     many = len(rows) > 40  # tags on every point only while they stay readable
     # The most common layout/rays/stores goes untagged (the legend says which): a spread varies
     # one thing at a time, so most points share it and their tags would only crowd the others.
@@ -333,7 +333,7 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
                  fontsize=12)
 
     # Labels after the scales are final: names on the Pareto front, tags elsewhere.
-    fig.tight_layout(rect=(0, 0, 0.78, 0.97))
+    fig.tight_layout(rect=(0, 0, 0.775, 0.97), h_pad=1.5)
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     for ax, (key, _) in zip(axes, panels):
@@ -381,7 +381,7 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
               if s in present["streaming"]]
     rpis = sorted(present["rays_per_item"])
     tag_lines = ["tag: layout, rays/item, stores"] + [f"  {x}" for x in layouts] + \
-        [f"  number = rays per work-item ({', '.join(map(str, rpis))})"] + \
+        [f"  digits: rays/work-item ({', '.join(map(str, rpis))})"] + \
         [f"  {x}" for x in stores] + \
         (["  no letter: the library's stores"] if len(present["streaming"]) > 1 else []) + \
         [f"  no tag: {common} = {common_row['layout']}, r{common_row['rays_per_item']},",
@@ -405,7 +405,7 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
         handles.append(Line2D([], [], color="0.3", linestyle=":",
                               label=f"fastest C++ peer: {peers[0]},\n{peers[1]:.0f} Mrays/s "
                                     "(host loop)"))
-    leg = fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.78, 0.93),
+    leg = fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.775, 0.93),
                      fontsize=8, frameon=False, handlelength=1.5)
     for text, h in zip(leg.get_texts(), handles):
         if isinstance(h, Line2D) and h.get_marker() in ("None", None, "") and \
