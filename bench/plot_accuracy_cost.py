@@ -387,7 +387,7 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
         [f"  no tag: {common} = {common_row['layout']}, r{common_row['rays_per_item']},",
          f"    {STORE_WORDS.get(common_row['streaming'], common_row['streaming'])}"]
     if many:
-        tag_lines[0] = "names on the Pareto front only (table: all)"
+        tag_lines[0] = "over 40 variants: no tags;\nlayout, rays/item and stores\nin the names on the Pareto\nfront and in the table"
         tag_lines = tag_lines[:1]
     handles += [Line2D([], [], linestyle="", label=t) for t in tag_lines]
     handles.append(Line2D([], [], color="0.5", linestyle="--", label="Pareto front (labelled)"))
