@@ -85,10 +85,15 @@ std::map<std::string, AccuracyResult> measure_accuracy(refract::Engine& engine,
   // forms part (docs/accuracy.md); u (1 + kappa) takes out what the problem itself amplifies.
   std::printf(
       "\naccuracy against the exact refraction of the rounded rays: max angle error on 2^%d rays "
-      "of hard_cases::standard_workload; worst angle error / (u (1 + kappa)) over the hard-case "
-      "families (%d rays per batch; non-unit for whitted only, absurd-ratio for NaN only), "
-      "the tests' bound for a stable form beside it:\n",
-      options.accuracy_log2, options.hard_case_rays);
+      "of hard_cases::standard_workload",
+      options.accuracy_log2);
+  if (options.hard_case_rays > 0)
+    std::printf(
+        "; worst angle error / (u (1 + kappa)) over the hard-case families (%d rays per batch; "
+        "non-unit for whitted only, absurd-ratio for NaN only), the tests' bound for a stable "
+        "form beside it",
+        options.hard_case_rays);
+  std::printf(":\n");
   for (const Variant& v : variants) {
     try {
       const AccuracyResult r = probe.measure(v);
