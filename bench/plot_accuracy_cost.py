@@ -56,17 +56,13 @@ def load(path):
                and isinstance(r.get("log2_rays"), int)]
     if not kernels:
         raise InputError(f"{path} has no kernel records (was it run with --no-kernel?)")
-    return doc.get("meta", {}), kernels
+    return doc.get("meta", {}), kernels, doc["records"]
 
 
 def number(r, key):
     v = r.get(key)
     return v if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) \
         else None
-
-
-def variant_key(r):
-    return r["name"]
 
 
 def rows_at(kernels, log2, speed_prefix):
@@ -278,6 +274,7 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
+    from matplotlib.transforms import Bbox
 
     panels = [("standard", "max angle error, radians\n(standard workload: random rays)"),
               ("hard", "worst angle error / (u (1 + κ))\n(hard-case families)")]
@@ -341,7 +338,6 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
         for r in rows:
             if r[key] is not None and r[key] > 0:
                 x, y = ax.transData.transform((r["speed"], r[key]))
-                from matplotlib.transforms import Bbox
                 taken.append(Bbox([[x - 5, y - 5], [x + 5, y + 5]]))
         front = sorted(fronts[key], key=lambda i: -rows[i]["speed"])
         items = [(rows[i]["speed"], rows[i][key], rows[i]["name"], "black", True) for i in front
@@ -449,7 +445,8 @@ def write_text(path, text):
 def fastest_peer(doc_records, log2):
     best = None
     for r in doc_records:
-        if r.get("kind") == "peer" and r.get("log2_rays") == log2 and number(r, "mrays_per_s"):
+        if isinstance(r, dict) and r.get("kind") == "peer" and r.get("log2_rays") == log2 \
+                and number(r, "mrays_per_s"):
             if best is None or r["mrays_per_s"] > best[1]:
                 best = (r["name"], r["mrays_per_s"])
     return best
@@ -471,7 +468,7 @@ def main():
     speed_prefix = "end_to_end_" if args.end_to_end else ""
     speed_label = "end-to-end Mrays/s" if args.end_to_end else "kernel-only Mrays/s"
     try:
-        meta, kernels = load(args.json)
+        meta, kernels, records = load(args.json)
         check_accuracy_fields(kernels, args.json)
         sizes = sorted({r["log2_rays"] for r in kernels})
         log2 = args.log2 if args.log2 is not None else sizes[-1]
@@ -494,8 +491,6 @@ def main():
     cost_sizes = sorted({cache, log2})
     fronts = {"standard": pareto(rows, "standard"), "hard": pareto(rows, "hard")}
     costs = stability_cost(kernels, cost_sizes, speed_prefix)
-    with open(args.json, encoding="utf-8") as f:
-        records = json.load(f)["records"]
     peers = None if args.no_peer or args.end_to_end else fastest_peer(records, log2)
     table_path = os.path.splitext(args.output)[0] + ".md"
     command = "/usr/bin/python3 bench/plot_accuracy_cost.py " + " ".join(sys.argv[1:])
