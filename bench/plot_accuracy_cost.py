@@ -8,8 +8,9 @@ horizontal bar spans the fastest and slowest sample):
           critical angle, ...: where textbook and stable forms part; kappa is the conditioning of
           refraction at each ray, u the storage's unit roundoff).
 Marker = method, colour = precision tier, filled = stable form, hollow = textbook form; the tag
-beside each point is its layout, rays per work-item and stores. Points no other variant beats
-in both speed and that panel's error (the Pareto front) are labelled by name.
+beside each point is its layout, rays per work-item and stores (above 40 variants: one column per
+layout, marker size = rays per work-item, a letter for forced stores). Points no other variant
+beats in both speed and that panel's error (the Pareto front) are labelled by name.
 
 Writes the PNG and, next to it (same name, .md), a markdown table of the same data with the cost
 of stability per method: stable over textbook kernel time for the same method, precision, layout,
@@ -278,84 +279,118 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
 
     panels = [("standard", "max angle error, radians\n(standard workload: random rays)"),
               ("hard", "worst angle error / (u (1 + κ))\n(hard-case families)")]
-    fig, axes = plt.subplots(2, 1, figsize=(11.5, 10), sharex=True)
-    many = len(rows) > 40  # tags on every point only while they stay readable
+    # Up to 40 variants: one column, a tag beside each point for its layout, rays per work-item
+    # and stores. Beyond, tags would bury the points: one column per layout instead, marker size
+    # for the rays per work-item, a letter only for forced stores.
+    many = len(rows) > 40
+    facets = [None]
+    if many:
+        facets = [l for l in LAYOUT_TAGS if any(r["layout"] == l for r in rows)]
+        facets += sorted({r["layout"] for r in rows} - set(facets))
+    width = 11.5 if len(facets) == 1 else 3.6 * len(facets) + 3.2
+    fig, axes = plt.subplots(2, len(facets), figsize=(width, 10), sharex=True, sharey="row",
+                             squeeze=False)
+    legend_x = 1 - 2.6 / width
+    sizes = {1: 22, 4: 40, 8: 62, 16: 90}
     # The most common layout/rays/stores goes untagged (the legend says which): a spread varies
     # one thing at a time, so most points share it and their tags would only crowd the others.
     tags = [tag(r) for r in rows]
     common = max(set(tags), key=tags.count)
     common_row = rows[tags.index(common)]
-    for ax, (key, ylabel) in zip(axes, panels):
-        drawn = [r for r in rows if r[key] is not None and r[key] > 0]
-        for r in drawn:
-            colour = PRECISION_COLOURS.get(r["precision"], "black")
-            ax.errorbar(r["speed"], r[key],
-                        xerr=[[r["speed"] - r["speed_lo"]], [r["speed_hi"] - r["speed"]]],
-                        fmt="none", ecolor=colour, elinewidth=0.8, alpha=0.5, capsize=2, zorder=2)
-            ax.scatter(r["speed"], r[key], marker=METHOD_MARKERS.get(r["method"], "P"),
-                       edgecolors=colour, linewidths=1.4, s=60, zorder=3,
-                       facecolors="none" if r["form"] == "textbook" else colour)
-            if key == "hard" and r["hard_bad"]:
-                ax.scatter(r["speed"], r[key], marker="x", color="black", s=18, linewidths=0.9,
-                           zorder=4)
-        front = sorted((i for i in fronts[key] if rows[i][key] is not None and rows[i][key] > 0),
-                       key=lambda i: rows[i]["speed"])
-        if len(front) > 1:
-            ax.step([rows[i]["speed"] for i in front], [rows[i][key] for i in front],
-                    where="pre", color="0.5", linestyle="--", linewidth=0.9, zorder=1)
-        if key == "hard":
-            bounds = sorted({r["bound"] for r in rows if r["bound"]})
-            if bounds:
-                ax.axhspan(ax.get_ylim()[0] if not use_log([r[key] for r in drawn]) else 1e-3,
-                           bounds[-1], color="tab:green", alpha=0.07, zorder=0)
-        if use_log([r[key] for r in drawn]):
-            ax.set_yscale("log")
-        ax.set_ylabel(ylabel)
-        ax.grid(True, which="major", alpha=0.3)
-        if peers:
-            name, speed = peers
-            ax.axvline(speed, color="0.3", linestyle=":", linewidth=1, zorder=1)
-        vals = [r[key] for r in drawn]
-        if ax.get_yscale() == "log" and vals:
-            ax.set_ylim(min(vals) / 4, max(vals) * 6)
+    members = [[i for i, r in enumerate(rows) if f is None or r["layout"] == f] for f in facets]
     speeds = [v for r in rows for v in (r["speed_lo"], r["speed_hi"])]
-    if use_log(speeds):
-        axes[1].set_xscale("log")
-    else:
-        span = max(speeds) - min(speeds)
-        axes[1].set_xlim(max(0, min(speeds) - 0.08 * span), max(speeds) + 0.22 * span)
-    axes[1].set_xlabel(f"{speed_label} at 2^{log2} rays (bar: slowest to fastest sample)")
+    for row, (key, ylabel) in enumerate(panels):
+        all_vals = [r[key] for r in rows if r[key] is not None and r[key] > 0]
+        log_y = use_log(all_vals)
+        for col, facet in enumerate(facets):
+            ax = axes[row][col]
+            drawn = [rows[i] for i in members[col] if rows[i][key] is not None and rows[i][key] > 0]
+            for r in drawn:
+                colour = PRECISION_COLOURS.get(r["precision"], "black")
+                ax.errorbar(r["speed"], r[key],
+                            xerr=[[r["speed"] - r["speed_lo"]], [r["speed_hi"] - r["speed"]]],
+                            fmt="none", ecolor=colour, elinewidth=0.8, alpha=0.5, capsize=2,
+                            zorder=2)
+                ax.scatter(r["speed"], r[key], marker=METHOD_MARKERS.get(r["method"], "P"),
+                           edgecolors=colour, linewidths=1.4, zorder=3,
+                           s=sizes.get(r["rays_per_item"], 60) if many else 60,
+                           facecolors="none" if r["form"] == "textbook" else colour)
+                if key == "hard" and r["hard_bad"]:
+                    ax.scatter(r["speed"], r[key], marker="x", color="black", s=18,
+                               linewidths=0.9, zorder=4)
+            front = sorted((i for i in fronts[key] if i in members[col]
+                            and rows[i][key] is not None and rows[i][key] > 0),
+                           key=lambda i: rows[i]["speed"])
+            if len(front) > 1 and not many:
+                ax.step([rows[i]["speed"] for i in front], [rows[i][key] for i in front],
+                        where="pre", color="0.5", linestyle="--", linewidth=0.9, zorder=1)
+            if many:  # the front spans the columns: ring its points instead of a staircase
+                ax.scatter([rows[i]["speed"] for i in front], [rows[i][key] for i in front],
+                           marker="o", s=260, facecolors="none", edgecolors="0.4",
+                           linewidths=0.8, zorder=2)
+            if log_y:
+                ax.set_yscale("log")
+            if key == "hard":
+                bounds = sorted({r["bound"] for r in rows if r["bound"]})
+                if bounds:
+                    ax.axhspan(min(all_vals) / 10 if log_y else 0, bounds[-1], color="tab:green",
+                               alpha=0.07, zorder=0)
+            ax.grid(True, which="major", alpha=0.3)
+            if peers:
+                ax.axvline(peers[1], color="0.3", linestyle=":", linewidth=1, zorder=1)
+            if facet is not None and row == 0:
+                ax.set_title(facet, fontsize=10, fontweight="bold")
+        axes[row][0].set_ylabel(ylabel)
+        if log_y and all_vals:
+            axes[row][0].set_ylim(min(all_vals) / 4, max(all_vals) * 6)
+    for ax in axes[1]:
+        if use_log(speeds):
+            ax.set_xscale("log")
+        else:
+            span = max(speeds) - min(speeds)
+            ax.set_xlim(max(0, min(speeds) - 0.08 * span), max(speeds) + 0.22 * span)
+        ax.set_xlabel(f"{speed_label} at 2^{log2} rays" if many else
+                      f"{speed_label} at 2^{log2} rays (bar: slowest to fastest sample)")
     device = meta.get("device_name", "")
     fig.suptitle(f"refract: what accuracy costs in time — {len(rows)} variants, {device}".strip(),
                  fontsize=12)
+    if not many:
+        axes[0][0].set_title("standard workload: random rays, where textbook and stable forms "
+                             "coincide", fontsize=9, loc="left")
+        axes[1][0].set_title("hard-case families (grazing, η ≈ 1, critical angle, …): where the "
+                             "forms part; κ: conditioning at the ray, u: unit roundoff",
+                             fontsize=9, loc="left")
 
     # Labels after the scales are final: names on the Pareto front, tags elsewhere.
-    fig.tight_layout(rect=(0, 0, 0.775, 0.97), h_pad=1.5)
+    fig.tight_layout(rect=(0, 0, legend_x, 0.97), h_pad=1.5)
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
-    for ax, (key, _) in zip(axes, panels):
-        taken = []
-        for r in rows:
-            if r[key] is not None and r[key] > 0:
-                x, y = ax.transData.transform((r["speed"], r[key]))
-                taken.append(Bbox([[x - 5, y - 5], [x + 5, y + 5]]))
-        front = sorted(fronts[key], key=lambda i: -rows[i]["speed"])
-        items = [(rows[i]["speed"], rows[i][key], rows[i]["name"], "black", True) for i in front
-                 if rows[i][key] is not None and rows[i][key] > 0]
-        if not many:
-            items += [(r["speed"], r[key], tag(r), "0.35", False) for i, r in enumerate(rows)
-                      if i not in fronts[key] and r[key] is not None and r[key] > 0
-                      and tag(r) != common]
-        place_labels(ax, renderer, items, taken, 7)
+    for row, (key, _) in enumerate(panels):
+        for col in range(len(facets)):
+            ax = axes[row][col]
+            taken = []
+            for i in members[col]:
+                r = rows[i]
+                if r[key] is not None and r[key] > 0:
+                    x, y = ax.transData.transform((r["speed"], r[key]))
+                    taken.append(Bbox([[x - 5, y - 5], [x + 5, y + 5]]))
+            front = sorted((i for i in fronts[key] if i in members[col]),
+                           key=lambda i: -rows[i]["speed"])
+            items = [(rows[i]["speed"], rows[i][key], rows[i]["name"], "black", True)
+                     for i in front if rows[i][key] is not None and rows[i][key] > 0]
+            for i in members[col]:
+                r = rows[i]
+                if i in fronts[key] or r[key] is None or r[key] <= 0:
+                    continue
+                text = STORE_TAGS.get(r["streaming"], "?") if many else tag(r)
+                if text and (many or text != common):
+                    items.append((r["speed"], r[key], text, "0.35", False))
+            place_labels(ax, renderer, items, taken, 6 if many else 7)
         # Which way is better: towards the lower right.
-        ax.annotate("better:\nfaster, more accurate", xy=(0.985, 0.04), xytext=(0.87, 0.2),
-                    xycoords="axes fraction",
-                    fontsize=8, color="0.3", ha="center",
-                    arrowprops={"arrowstyle": "->", "color": "0.3", "lw": 1.2})
-    axes[0].set_title("standard workload: random rays, where textbook and stable forms coincide",
-                      fontsize=9, loc="left")
-    axes[1].set_title("hard-case families (grazing, η ≈ 1, critical angle, …): where the forms "
-                      "part; κ: conditioning at the ray, u: unit roundoff", fontsize=9, loc="left")
+        axes[row][-1].annotate("better:\nfaster, more accurate", xy=(0.985, 0.04),
+                               xytext=(0.87, 0.2), xycoords="axes fraction", fontsize=8,
+                               color="0.3", ha="center",
+                               arrowprops={"arrowstyle": "->", "color": "0.3", "lw": 1.2})
 
     # The legend lists only what is drawn.
     present = {k: {r[k] for r in rows} for k in ("method", "precision", "form", "layout",
@@ -383,10 +418,21 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
         [f"  no tag: {common} = {common_row['layout']}, r{common_row['rays_per_item']},",
          f"    {STORE_WORDS.get(common_row['streaming'], common_row['streaming'])}"]
     if many:
-        tag_lines[0] = "over 40 variants: no tags;\nlayout, rays/item and stores\nin the names on the Pareto\nfront and in the table"
-        tag_lines = tag_lines[:1]
-    handles += [Line2D([], [], linestyle="", label=t) for t in tag_lines]
-    handles.append(Line2D([], [], color="0.5", linestyle="--", label="Pareto front (labelled)"))
+        handles += [Line2D([], [], linestyle="", label="column: layout")]
+        handles += [Line2D([], [], linestyle="", label="size: rays per work-item")]
+        handles += [Line2D([], [], marker="o", linestyle="", color="0.3",
+                           markersize=math.sqrt(sizes.get(n, 60)), label=f"  {n}") for n in rpis]
+        if stores:
+            handles += [Line2D([], [], linestyle="", label="letter: stores")]
+            handles += [Line2D([], [], linestyle="", label=f"  {x}") for x in stores]
+            handles += [Line2D([], [], linestyle="", label="  none: the library's stores")]
+        handles.append(Line2D([], [], marker="o", linestyle="", color="0.4", markersize=15,
+                              markerfacecolor="none", label="Pareto front over all\nlayouts "
+                                                             "(named)"))
+    else:
+        handles += [Line2D([], [], linestyle="", label=t) for t in tag_lines]
+        handles.append(Line2D([], [], color="0.5", linestyle="--",
+                              label="Pareto front (labelled)"))
     handles.append(Line2D([], [], color="0.5", marker="|", markersize=8, linestyle="-",
                           linewidth=0.8, label="slowest–fastest sample"))
     if any(r["hard_bad"] for r in rows if r["hard"] is not None):
@@ -401,7 +447,7 @@ def plot(rows, fronts, meta, log2, speed_label, path, peers):
         handles.append(Line2D([], [], color="0.3", linestyle=":",
                               label=f"fastest C++ peer: {peers[0]},\n{peers[1]:.0f} Mrays/s "
                                     "(host loop)"))
-    leg = fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.775, 0.93),
+    leg = fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(legend_x, 0.93),
                      fontsize=8, frameon=False, handlelength=1.5)
     for text, h in zip(leg.get_texts(), handles):
         if isinstance(h, Line2D) and h.get_marker() in ("None", None, "") and \
