@@ -255,6 +255,19 @@ int run(int argc, char** argv) {
               options.huge_pages ? "with MADV_HUGEPAGE" : "without huge-page advice");
   const bool host_ptr = options.device_buffers == "host-ptr" ||
                         (options.device_buffers == "auto" && device.host_unified_memory);
+  // What "auto" store variants do: the library's per-device streaming calibration (measured
+  // now if this machine has none cached).
+  const refract::StreamingCalibration& calibration = engine.streaming_calibration();
+  std::string threshold =
+      calibration.threshold_bytes == refract::StreamingCalibration::never
+          ? std::string("never")
+          : "from " + std::to_string(calibration.threshold_bytes / 1000000.0).substr(0, 5) + " MB";
+  std::printf("streaming stores under 'auto': %s a launch (%s", threshold.c_str(),
+              calibration.source.c_str());
+  for (const auto& p : calibration.points)
+    std::printf("; %.1f MB: streaming/ordinary %.2f", p.bytes / 1e6,
+                p.streaming_seconds / p.ordinary_seconds);
+  std::printf(")\n");
   std::printf("OpenMP: OMP_WAIT_POLICY=%s GOMP_SPINCOUNT=%s\n",
               std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "(unset)",
               std::getenv("GOMP_SPINCOUNT") ? std::getenv("GOMP_SPINCOUNT") : "(unset)");
@@ -284,6 +297,17 @@ int run(int argc, char** argv) {
   meta["omp_threads"] = omp_get_max_threads();
   meta["last_level_cache_bytes"] = llc;
   meta["huge_pages"] = options.huge_pages;
+  meta["streaming_threshold_bytes"] =
+      calibration.threshold_bytes == refract::StreamingCalibration::never
+          ? Record()
+          : Record(calibration.threshold_bytes);
+  meta["streaming_calibration_source"] = calibration.source;
+  Record points = Record::array();
+  for (const auto& p : calibration.points)
+    points.push_back({{"bytes", p.bytes},
+                      {"ordinary_seconds", p.ordinary_seconds},
+                      {"streaming_seconds", p.streaming_seconds}});
+  meta["streaming_calibration_points"] = points;
   meta["kernel_buffers"] = host_ptr ? "host-ptr" : "copy";
   meta["eta1"] = options.eta1;
   meta["eta2"] = options.eta2;

@@ -15,6 +15,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 export POCL_CACHE_DIR="$PWD/build/pocl-cache"
+# The streaming-store calibration (Engine::streaming_calibration) is kept beside it.
+export REFRACT_CACHE_DIR="$PWD/build/refract-cache"
 out=build/main-job
 rm -rf "$out" && mkdir -p "$out"
 
