@@ -9,7 +9,7 @@ packages=(
   pocl-opencl-icd ocl-icd-opencl-dev opencl-c-headers opencl-clhpp-headers clinfo
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libmpfr-dev libgmp-dev libglm-dev
-  python3 python3-numpy python3-matplotlib libpng-dev
+  python3 python3-numpy python3-matplotlib python3-venv libpng-dev
   clang-14 libclang-rt-14-dev llvm-14
 )
 missing=()
@@ -22,6 +22,11 @@ if ((${#missing[@]})); then
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
+
+# Intel's CPU OpenCL runtime, a second platform beside PoCL (pip, into build/venv; ICD files in
+# build/opencl-vendors). PoCL stays the default; where it cannot install, it says why and the
+# tests labelled intel are reported skipped.
+bash scripts/setup_intel_opencl.sh
 
 # PoCL keeps compiled kernels here (instead of ~/.cache), next to the build that made them.
 export POCL_CACHE_DIR="$PWD/build/pocl-cache"
