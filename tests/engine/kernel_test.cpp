@@ -135,6 +135,8 @@ TEST_P(KernelVsReference, RandomRaysEveryLayoutAndLaunchShape) {
   auto [method, form, precision] = GetParam();
   Engine& engine = shared_engine();
   if (needs_fp64(precision) && !engine.device().fp64) GTEST_SKIP() << "no fp64 on this device";
+  if (precision == Precision::float_correct && !engine.device().correctly_rounded_sqrt)
+    GTEST_SKIP() << "no CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT on this device";
   const std::uint64_t seed = test_seed(20261213);
   // 1027 rays: not a multiple of 4, 8 or 16, so the wide kernels run their tail path too.
   Rays rays = random_rays(1027, seed, precision, /*leaving_too=*/true);
@@ -161,6 +163,8 @@ TEST_P(KernelVsReference, AngleGridBothSides) {
   auto [method, form, precision] = GetParam();
   Engine& engine = shared_engine();
   if (needs_fp64(precision) && !engine.device().fp64) GTEST_SKIP() << "no fp64 on this device";
+  if (precision == Precision::float_correct && !engine.device().correctly_rounded_sqrt)
+    GTEST_SKIP() << "no CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT on this device";
   Rays rays = angle_grid(precision);
   for (auto [eta1, eta2] :
        {std::pair{1.0, 1.5}, std::pair{1.5, 1.0}, std::pair{1.0, 1.333}, std::pair{2.0, 1.0}}) {
