@@ -1,10 +1,16 @@
 #!/usr/bin/env bash
-# Sets everything up (scripts/setup.sh), then runs every test through ctest (but the label
+# Sets everything up (scripts/setup.sh), then runs every test through ctest (PoCL by default, the
+# kernel-versus-reference suites also on Intel's CPU runtime: label `intel`; but the label
 # `large`: a 2^28-ray batch needing ~10 GiB, run by hand, docs/robustness.md), then the
 # sanitizer, thread-sanitizer and fuzzing runs of scripts/robustness.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+# The kernel-versus-reference suites run a second time on Intel's CPU OpenCL runtime (label intel,
+# tests/CMakeLists.txt); where setup could not install it they are reported skipped, this is why:
+if [[ -f build/opencl-vendors/intel-unavailable.txt ]]; then
+  echo "test: the tests labelled intel will be skipped: $(<build/opencl-vendors/intel-unavailable.txt)"
+fi
 cd build
 ctest --output-on-failure -j"$(nproc)" --timeout 600 -LE large
 bash ../scripts/robustness.sh
