@@ -6,7 +6,10 @@ Usage: compare_platforms.py --a A1.json [A2.json ...] --b B1.json [B2.json ...] 
 For every kernel variant and size in both platforms' reports: kernel-only and end-to-end Mrays/s
 on each platform and their ratio B/A (> 1: B is faster). Each figure is a run's median over its
 samples; with several runs per platform (run in alternation), the best run's: a shared machine's
-noise only ever slows a run down. Written for
+noise only ever slows a run down. Beside them, kernel-only GB/s as a fraction of the host triad
+measured in the same rounds (the run's own roofline, best run): where the machine's memory
+bandwidth changes between runs (a shared VM's does), that is the figure to compare at sizes
+beyond the cache. Written for
 scripts/bench_platforms.sh (PoCL against Intel's CPU runtime); compare_runs.py is the
 before/after comparison of two builds on one platform (its load() and key() are reused here).
 """
@@ -19,7 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from compare_runs import key, load  # noqa: E402
 
 
-FIELDS = ("mrays_per_s", "end_to_end_mrays_per_s")
+FIELDS = ("mrays_per_s", "end_to_end_mrays_per_s", "roofline_fraction")
 
 
 def best(runs):
@@ -64,15 +67,20 @@ def main():
         return f"{y / x:12.2f}" if x and y else f"{'-':>12}"
 
     print(f"\nMrays/s (a run's median over its samples, best run); {lb}/{la} > 1: {lb} is faster")
-    print(f"{'2^k':>4}  {'variant':{w}} | {'kernel-only':^32} | {'end-to-end':^32}")
+    def frac(x):
+        return f"{x:7.2f}" if x is not None else f"{'-':>7}"
+
+    print(f"{'2^k':>4}  {'variant':{w}} | {'kernel-only':^32} | {'end-to-end':^32} | "
+          f"{'/triad':^14}")
     head = f"{la:>10}{lb:>10}{lb + '/' + la:>12}"
-    print(f"{'':>4}  {'':{w}} | {head} | {head}")
+    print(f"{'':>4}  {'':{w}} | {head} | {head} | {la:>7}{lb:>7}")
     for k in common:
         x, y = a[k], b[k]
         kx, ky = x.get("mrays_per_s"), y.get("mrays_per_s")
         ex, ey = x.get("end_to_end_mrays_per_s"), y.get("end_to_end_mrays_per_s")
         print(f"{k[2]:>4}  {k[1]:{w}} | {cell(kx)}{cell(ky)}{ratio(kx, ky)} | "
-              f"{cell(ex)}{cell(ey)}{ratio(ex, ey)}")
+              f"{cell(ex)}{cell(ey)}{ratio(ex, ey)} | "
+              f"{frac(x.get('roofline_fraction'))}{frac(y.get('roofline_fraction'))}")
     bad = [k for k in common if not (a[k].get("check_ok", True) and b[k].get("check_ok", True))]
     for k in bad:
         print(f"CHECK FAILED: {k[1]} at 2^{k[2]} (results differ from the reference check)")

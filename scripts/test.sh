@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Sets everything up (scripts/setup.sh), then runs every test through ctest (PoCL by default, the
-# kernel-versus-reference suites also on Intel's CPU runtime: label `intel`; but the label
-# `large`: a 2^28-ray batch needing ~10 GiB, run by hand, docs/robustness.md), then the
+# Sets everything up (scripts/setup.sh), then runs every test through ctest on PoCL, the
+# kernel-versus-reference suites also on Intel's CPU runtime (label `intel`), all but the label
+# `large` (a 2^28-ray batch needing ~10 GiB, run by hand, docs/robustness.md), then the
 # sanitizer, thread-sanitizer and fuzzing runs of scripts/robustness.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
