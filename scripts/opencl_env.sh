@@ -1,3 +1,4 @@
+# shellcheck shell=bash disable=SC2034  # sourced: the variables are for the caller
 # Sourced (`source scripts/opencl_env.sh`), not run: makes both OpenCL platforms visible, PoCL and
 # Intel's CPU runtime that scripts/setup.sh installs (scripts/setup_intel_opencl.sh), without
 # changing the default device:

@@ -47,7 +47,7 @@ set(REFRACT_OPENCL_VENDORS "${PROJECT_SOURCE_DIR}/build/opencl-vendors"
 function(refract_add_intel_test name module filter)
   cmake_parse_arguments(arg "" "WILL_FAIL" "" ${ARGN})
   add_test(NAME intel:${name}
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_on_intel.sh ${REFRACT_OPENCL_VENDORS}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_on_intel.sh ${REFRACT_OPENCL_VENDORS}
                    $<TARGET_FILE:refract_${module}_tests> --gtest_filter=${filter})
   set_tests_properties(intel:${name} PROPERTIES ENVIRONMENT "${REFRACT_TEST_ENV}" LABELS intel
                                                 SKIP_RETURN_CODE 77 TIMEOUT 1500 COST 100)
@@ -73,7 +73,8 @@ if(REFRACT_SANITIZE STREQUAL "off")
   refract_add_intel_test(known-failure.float_fast_invalid_input engine "Kernels.InvalidInputs*"
                          WILL_FAIL "kernels")
   # accuracy::run (src/validation/accuracy.cpp) marks float-correct supported where the device
-  # lacks CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT (Intel's does), and the engine then throws.
+  # lacks CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT (Intel's does), and the engine then throws; with
+  # that fixed, StableForms still fails in float-fast for the two reasons above.
   refract_add_intel_test(known-failure.accuracy_float_correct validation
                          "*StableForms.*:TextbookForms.*" WILL_FAIL "accuracy::run")
 endif()
