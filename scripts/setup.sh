@@ -23,6 +23,11 @@ if ((${#missing[@]})); then
   apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
+# Intel's CPU OpenCL runtime, a second platform beside PoCL (pip, into build/venv; ICD files in
+# build/opencl-vendors). PoCL stays the default; where it cannot install, it says why and the
+# tests labelled intel are reported skipped.
+bash scripts/setup_intel_opencl.sh
+
 # PoCL keeps compiled kernels here (instead of ~/.cache), next to the build that made them.
 export POCL_CACHE_DIR="$PWD/build/pocl-cache"
 mkdir -p "$POCL_CACHE_DIR"
@@ -35,7 +40,7 @@ cmake --build build -j"$(nproc)"
 # loads the libLLVM that PoCL depends on (libllvm15).
 venv=build/venv
 [[ -x $venv/bin/python3 ]] || /usr/bin/python3 -m venv "$venv"
-if ! "$venv/bin/python3" -c "import drjit, numpy" 2>/dev/null; then
+if ! "$venv/bin/python3" -c "import drjit, numpy; assert drjit.__version__ == '1.5.0'" 2>/dev/null; then
   echo "setup: installing drjit and numpy into $venv"
-  "$venv/bin/python3" -m pip install -q "drjit>=1,<2" numpy
+  "$venv/bin/python3" -m pip install -q drjit==1.5.0 numpy==2.4.6
 fi
