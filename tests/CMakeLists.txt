@@ -44,41 +44,25 @@ add_dependencies(refract_cli_tests refract_cli)
 # Not in sanitizer builds: Intel's runtime is not instrumented and has no suppressions.
 set(REFRACT_OPENCL_VENDORS "${PROJECT_SOURCE_DIR}/build/opencl-vendors"
     CACHE PATH "ICD folder with pocl.icd and intel.icd (scripts/setup_intel_opencl.sh)")
-# refract_add_intel_test(name module filter [WILL_FAIL reason]): refract_<module>_tests on Intel's
-# runtime, --gtest_filter=filter.
+# refract_add_intel_test(name module filter): refract_<module>_tests on Intel's runtime,
+# --gtest_filter=filter.
 function(refract_add_intel_test name module filter)
-  cmake_parse_arguments(arg "" "WILL_FAIL" "" ${ARGN})
   add_test(NAME intel:${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_on_intel.sh ${REFRACT_OPENCL_VENDORS}
                    $<TARGET_FILE:refract_${module}_tests> --gtest_filter=${filter})
   set_tests_properties(intel:${name} PROPERTIES ENVIRONMENT "${REFRACT_TEST_ENV}" LABELS intel
                                                 SKIP_RETURN_CODE 77 TIMEOUT 1500 COST 100)
-  if(arg_WILL_FAIL)
-    set_tests_properties(intel:${name} PROPERTIES WILL_FAIL ON LABELS "intel;intel-known-failure")
-  endif()
 endfunction()
 if(REFRACT_SANITIZE STREQUAL "off")
+  # Every tier, float-fast included: Intel's runtime found two float-fast bugs PoCL hides (its
+  # native_divide is ~2^-14.6 accurate, and under the option -cl-fast-relaxed-math its compiler
+  # folded the bit-pattern NaN/Inf test to false), both fixed in the kernels' build
+  # (kernels/types/refract_types.h, src/engine/kernel_config.cpp).
   foreach(method heckbert whitted other)
-    refract_add_intel_test(KernelVsReference.${method} engine
-                           "*KernelVsReference.*/${method}_*-*_float_fast")
+    refract_add_intel_test(KernelVsReference.${method} engine "*KernelVsReference.*/${method}_*")
   endforeach()
-  refract_add_intel_test(Kernels engine
-                         "Kernels.*:CompactLayouts.*:Orientation.*-Kernels.InvalidInputs*")
-  refract_add_intel_test(Properties validation "Properties.*")
-  # Known failures on Intel's runtime, run (on a few cases each) so that a fix shows: the test
-  # then fails, drop WILL_FAIL and the exclusions above (docs/benchmark.md, "Intel's CPU OpenCL
-  # runtime"). float-fast: native_divide is ~2^-14 accurate there (PoCL's is exact), and under
-  # -cl-fast-relaxed-math its compiler folds the kernels' bit-pattern NaN/Inf test on vectors to
-  # false, so invalid input is traced as valid.
-  refract_add_intel_test(known-failure.float_fast_accuracy engine
-                         "*KernelVsReference.AngleGridBothSides/*_float_fast" WILL_FAIL "kernels")
-  refract_add_intel_test(known-failure.float_fast_invalid_input engine "Kernels.InvalidInputs*"
-                         WILL_FAIL "kernels")
-  # accuracy::run (src/validation/accuracy.cpp) marks float-correct supported where the device
-  # lacks CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT (Intel's does), and the engine then throws; with
-  # that fixed, StableForms still fails in float-fast for the two reasons above.
-  refract_add_intel_test(known-failure.accuracy_float_correct validation
-                         "*StableForms.*:TextbookForms.*" WILL_FAIL "accuracy::run")
+  refract_add_intel_test(Kernels engine "Kernels.*:CompactLayouts.*:Orientation.*")
+  refract_add_intel_test(Accuracy validation "Properties.*:*StableForms.*:*TextbookForms.*")
 endif()
 
 # The installed package, used by an out-of-tree project (examples/consumer), static and shared:

@@ -20,13 +20,13 @@
 //    T and R are zero vectors.
 #pragma once
 
-#include "refract/export.hpp"
-#include "refract/orientation.h"
-
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
+
+#include "refract/export.hpp"
+#include "refract/orientation.h"
 
 namespace refract {
 
@@ -52,8 +52,8 @@ enum class Form {
 
 /// Precision tier: storage type of the rays in memory and arithmetic type of the kernel.
 enum class Precision {
-  float_fast,     ///< float, native_ functions and -cl-fast-relaxed-math.
-  float32,        ///< float, default OpenCL float accuracy (sqrt <= 3 ulp, divide <= 2.5 ulp).
+  float_fast,  ///< float, native_sqrt, finite and unsafe math (-cl-fast-relaxed-math spelled out).
+  float32,     ///< float, default OpenCL float accuracy (sqrt <= 3 ulp, divide <= 2.5 ulp).
   float_correct,  ///< float, -cl-fp32-correctly-rounded-divide-sqrt.
   mixed,          ///< float in memory, double arithmetic (needs cl_khr_fp64).
   float64,        ///< double in memory and arithmetic (needs cl_khr_fp64).

@@ -4,7 +4,7 @@
 //   REFRACT_STORAGE_DOUBLE  rays are stored as double in memory (else float, or half for the
 //                           half-storage layout)
 //   REFRACT_COMPUTE_DOUBLE  arithmetic in double (the "mixed" and "double" tiers)
-//   REFRACT_FAST            native_ functions (the "float-fast" tier, with -cl-fast-relaxed-math)
+//   REFRACT_FAST            native_sqrt (the "float-fast" tier, with finite and unsafe math)
 #if defined(REFRACT_STORAGE_DOUBLE) || defined(REFRACT_COMPUTE_DOUBLE)
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 #endif
@@ -91,8 +91,11 @@ typedef float16 refract_store_t16;
 #endif
 
 #ifdef REFRACT_FAST
+// native_sqrt, but `/` (relaxed by the build options) rather than native_divide: Intel's CPU
+// runtime implements native_divide to about 2^-14.6 (783 ulp), which put float-fast's T hundreds
+// of u off there, while its relaxed `/` measured within 2 ulp (PoCL's native_divide is `/`).
 #define REFRACT_SQRT(x) native_sqrt(x)
-#define REFRACT_DIV(a, b) native_divide((a), (b))
+#define REFRACT_DIV(a, b) ((a) / (b))
 #else
 #define REFRACT_SQRT(x) sqrt(x)
 #define REFRACT_DIV(a, b) ((a) / (b))

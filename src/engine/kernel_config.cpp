@@ -83,7 +83,11 @@ std::string KernelConfig::build_options() const {
   o += flag("PER_RAY_INTERFACE", per_ray_interface);
   switch (precision) {
     case Precision::float_fast:
-      o += " -DREFRACT_FAST -cl-fast-relaxed-math";
+      // What -cl-fast-relaxed-math means by the specification, spelled out: Intel's CPU runtime
+      // treats the option itself as more (it then folded the kernels' bit-pattern test for NaN
+      // and Inf to false and passed invalid rays off as traced), the two options it stands for
+      // it does not.
+      o += " -DREFRACT_FAST -cl-finite-math-only -cl-unsafe-math-optimizations";
       break;
     case Precision::float32:
       break;

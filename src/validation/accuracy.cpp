@@ -115,6 +115,12 @@ std::vector<Row> run(Engine& engine, const std::vector<Variant>& variants, const
         rows.push_back(row);
         continue;
       }
+      if (v.precision == Precision::float_correct && !engine.device().correctly_rounded_sqrt) {
+        row.supported = false;
+        row.note = "the device has no CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT";
+        rows.push_back(row);
+        continue;
+      }
       const auto& exact = exact_for(s, needs_fp64(v.precision))[fi];
       for (std::size_t bi = 0; bi < fam.batches.size(); ++bi) {
         const hard_cases::Batch& b = fam.batches[bi];
