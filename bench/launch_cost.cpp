@@ -95,7 +95,9 @@ void measure_launch_cost(refract::Engine& engine, const Options& options, Report
         bare->setArg(a, static_cast<cl_int>(value));
       else if (type == "double")
         bare->setArg(a, static_cast<cl_double>(value));
-      else if (type == "float" || type == "real" || type == "scalar_t")
+      else if (type == "refract_real" && refract::needs_fp64(config.precision))
+        bare->setArg(a, static_cast<cl_double>(value));
+      else if (type == "float" || type == "refract_real")
         bare->setArg(a, static_cast<cl_float>(value));
       else
         throw std::runtime_error("argument " + name + " has type '" + type + "'");

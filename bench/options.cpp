@@ -38,9 +38,9 @@ namespace {
 // product of the few filters that fit in two minutes showed only stable float variants, whose
 // errors on the standard workload all lie within 5 %). Each dimension is varied around one
 // reference variant, heckbert stable float planar r16 with the library's stores:
-//  * form x every precision tier, for Heckbert's formula (what each tier and form costs); mixed
-//    and double with 8 rays per work-item, their fastest width (16 double lanes spill: 4x slower
-//    at 2^24, docs/results/mixed.txt), so that the plot shows what the tier costs, not the width,
+//  * form x every precision tier, for Heckbert's formula (what each tier and form costs); double
+//    with 8 rays per work-item, its fastest width (16 double lanes are two registers per value:
+//    docs/results/rays-per-item.txt), so that the plot shows what the tier costs, not the width,
 //  * form for Whitted's and the third formula in float (the stability cost of each method),
 //  * the layout: packed, and the compact half and oct32 encodings,
 //  * the stores: cached instead of the library's choice (streaming at 2^24).
@@ -54,7 +54,7 @@ std::vector<Variant> quick_spread() {
   for (Precision p : {Precision::float_fast, Precision::float32, Precision::float_correct,
                       Precision::mixed, Precision::float64})
     for (Form f : {Form::textbook, Form::stable})
-      s.push_back({Method::heckbert, f, p, Layout::planar, refract::needs_fp64(p) ? 8 : 16});
+      s.push_back({Method::heckbert, f, p, Layout::planar, p == Precision::float64 ? 8 : 16});
   for (Method m : {Method::whitted, Method::other})
     for (Form f : {Form::textbook, Form::stable})
       s.push_back({m, f, Precision::float32, Layout::planar, 16});
@@ -127,9 +127,9 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
                                        " (default all; the compact half and oct32 "
                                        "layouts store float only)")
                         ->delimiter(',');
-  auto* o_rpi = app.add_option("--rays-per-item", rpi,
-                               "1,4,8,16 (default all; --quick: 16, 8 for mixed and double)")
-                    ->delimiter(',');
+  auto* o_rpi =
+      app.add_option("--rays-per-item", rpi, "1,4,8,16 (default all; --quick: 16, 8 for double)")
+          ->delimiter(',');
   std::vector<std::string> streaming{"auto"};
   auto* o_streaming =
       app.add_option(
@@ -157,7 +157,7 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
   app.add_flag("--quick", o.quick,
                "Under 2 minutes, what accuracy costs: heckbert textbook and stable at every "
                "precision tier, whitted and other textbook and stable in float, all planar with "
-               "16 rays per work-item (8 for mixed and double); heckbert stable float r16 also "
+               "16 rays per work-item (8 for double); heckbert stable float r16 also "
                "packed, half, oct32 and planar with cached stores; 2^16, 2^20 and 2^24 rays, "
                "peers at every size (--methods, --forms, --precisions, --layouts, "
                "--rays-per-item, --streaming narrow this spread)");

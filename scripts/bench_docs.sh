@@ -24,8 +24,13 @@ declare -A runs=(
   [methods]="--sizes 18,20 --methods heckbert,whitted,other --forms textbook,stable --precisions float --layouts planar --rays-per-item 16 --no-peers --no-launch --no-build --no-accuracy --no-end-to-end --repeats 9"
   [mixed]="--sizes 20,24 --methods heckbert --forms stable --precisions mixed,double --layouts packed,planar --rays-per-item 8,16 --no-build --no-accuracy --no-launch --no-peers"
   [large]="--large-log2 28 --no-kernel --no-peers --no-launch --no-build --no-accuracy --sizes 24"
+  # The effects ladder (bench/effects): its own binary.
+  [effects]="@effects --log2 24 --repeats 7"
+  [effects-cached]="@effects --log2 24 --repeats 7 --streaming never"
+  [effects-streamed]="@effects --log2 24 --repeats 7 --streaming always"
 )
-order=(quick sizes threshold methods mixed rays-per-item large all-2e24)
+order=(quick sizes threshold methods mixed rays-per-item large effects effects-cached
+       effects-streamed all-2e24)
 (($#)) && order=("$@")
 
 for name in "${order[@]}"; do
@@ -33,11 +38,15 @@ for name in "${order[@]}"; do
     echo "bench_docs.sh: no run named '$name' (known: ${!runs[*]})" >&2
     exit 2
   fi
-  echo "== $name: $bench ${runs[$name]}"
+  program=$bench args=${runs[$name]}
+  if [[ $args == @effects* ]]; then
+    program=build/bench/effects/refract-bench-effects args=${args#@effects }
+  fi
+  echo "== $name: $program $args"
   # Written beside the final names and moved into place when the run succeeded: a failed run
   # leaves the previous results whole.
   # shellcheck disable=SC2086
-  $bench ${runs[$name]} --json "$out/$name.json.tmp" >"$out/$name.txt.tmp" 2>&1 || {
+  $program $args --json "$out/$name.json.tmp" >"$out/$name.txt.tmp" 2>&1 || {
     echo "bench_docs.sh: $name failed; see $out/$name.txt.tmp" >&2
     exit 1
   }

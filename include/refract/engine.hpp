@@ -39,8 +39,8 @@ struct TraceOptions {
   Precision precision = Precision::float32;
   /// Rays per work-item: 1, 4, 8 or 16 consecutive rays in the SIMD lanes of one work-item
   /// (interleaved layouts go through an in-register transpose). 0 = the library's choice: on CPUs
-  /// 16, or 8 for xyzw and for double arithmetic (mixed, double) (measured fastest on PoCL,
-  /// docs/benchmark.md); 4 on other devices.
+  /// 16, or 8 for xyzw and for the double tier (measured fastest on PoCL, docs/benchmark.md); 4
+  /// on other devices.
   int rays_per_item = 0;
   /// Streaming (non-temporal) stores of the outputs: they go to memory without being read into
   /// the cache first, which saves a third of the memory traffic of a batch larger than the cache
@@ -48,8 +48,8 @@ struct TraceOptions {
   /// 16-ray work-items compiled by Clang (PoCL and most drivers), on 64-byte aligned outputs.
   enum class Streaming {
     automatic,  ///< On CPUs where one launch moves at least the device's measured threshold
-                ///< (Engine::streaming_calibration), with at most four output arrays, not for
-                ///< oct32 (where they measured slower: docs/benchmark.md).
+                ///< (Engine::streaming_calibration), not for oct32 (where they measured slower:
+                ///< docs/benchmark.md).
     always,
     never,
   };

@@ -106,13 +106,14 @@ std::string KernelConfig::build_options() const {
 
 /// Rays per work-item when the caller leaves it to the library. On CPUs (PoCL leaves one-ray
 /// kernels scalar) the fastest lane count measured side by side at 2^20 and 2^24 rays
-/// (docs/benchmark.md, "Rays per work-item"): 16 float lanes (one AVX-512 register), but 8 for
-/// xyzw (its 16-lane transpose compiled to slower code) and 8 where the arithmetic is double
-/// (16 double lanes are two registers per value and spilled). Other devices: 4, not measured (no
-/// GPU was available).
+/// (docs/benchmark.md, "Rays per work-item"): 16 lanes (one AVX-512 register of floats), but 8
+/// for xyzw (its 16-lane transpose compiled to slower code) and 8 for the double tier (16 double
+/// lanes are two registers per value, and it stores doubles too: r16 0.78x r8). The mixed tier
+/// (double arithmetic, float storage) measured 1.2-1.4x faster at 16. Other devices: 4, not
+/// measured (no GPU was available).
 int automatic_rays_per_item(const DeviceInfo& device, Layout layout, Precision precision) {
   if (!device.is_cpu) return 4;
-  return layout == Layout::xyzw || needs_fp64(precision) ? 8 : 16;
+  return layout == Layout::xyzw || precision == Precision::float64 ? 8 : 16;
 }
 
 }  // namespace refract

@@ -183,11 +183,10 @@ bool Engine::streams(const KernelConfig& c, std::size_t count, TraceOptions::Str
   if (mode == TraceOptions::Streaming::never || !impl_->info.is_cpu) return false;
   // oct32 is bound by its encoding, not by memory: streaming stores measured 0.67x there.
   if (c.layout == Layout::oct32) return false;
-  // With more than four output arrays streaming stores collapsed (the effects ladder's
-  // polarised step: 3.8x slower than ordinary stores), presumably out of write-combining
-  // buffers; up to four (T, R, status, reflectance) they gained 10-32 % there
-  // (docs/benchmark.md).
-  if (c.outputs.count() > 4) return false;
+  // Any number of outputs: the effects ladder's polarised step (six output arrays) ran 1.6x
+  // faster with streaming stores than with ordinary ones once every store was one aligned 64-byte
+  // vector (docs/benchmark.md, "What each effect costs"); with the stores split in three it had
+  // collapsed (3.8x slower), which is why more than four outputs never streamed before.
   const std::uint64_t bytes = launch_bytes(c, count);
   if (bytes < kSmallestStreamedBytes) return false;
   return bytes >= streaming_calibration().threshold_bytes;

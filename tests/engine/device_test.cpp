@@ -12,33 +12,10 @@
 
 #include "refract/engine.hpp"
 #include "refract/error.hpp"
+#include "support.hpp"
 
 namespace refract::test {
 namespace {
-
-// Sets (or, with nullopt, unsets) an environment variable for one scope.
-class ScopedEnvironment {
- public:
-  ScopedEnvironment(const char* name, const std::optional<std::string>& value) : name_(name) {
-    if (const char* old = std::getenv(name)) old_ = old;
-    if (value)
-      ::setenv(name, value->c_str(), 1);
-    else
-      ::unsetenv(name);
-  }
-  ~ScopedEnvironment() {
-    if (old_)
-      ::setenv(name_, old_->c_str(), 1);
-    else
-      ::unsetenv(name_);
-  }
-  ScopedEnvironment(const ScopedEnvironment&) = delete;
-  ScopedEnvironment& operator=(const ScopedEnvironment&) = delete;
-
- private:
-  const char* name_;
-  std::optional<std::string> old_;
-};
 
 DeviceInfo fake(std::size_t platform, std::size_t device, const std::string& platform_name,
                 const std::string& device_name, DeviceType type, bool platform_default) {

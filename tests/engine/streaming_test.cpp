@@ -19,30 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// Sets an environment variable for the scope (or unsets it: nullopt), restoring it after.
-class ScopedEnv {
- public:
-  ScopedEnv(const char* name, std::optional<std::string> value) : name_(name) {
-    if (const char* old = std::getenv(name)) old_ = old;
-    if (value)
-      ::setenv(name, value->c_str(), 1);
-    else
-      ::unsetenv(name);
-  }
-  ~ScopedEnv() {
-    if (old_)
-      ::setenv(name_, old_->c_str(), 1);
-    else
-      ::unsetenv(name_);
-  }
-  ScopedEnv(const ScopedEnv&) = delete;
-  ScopedEnv& operator=(const ScopedEnv&) = delete;
-
- private:
-  const char* name_;
-  std::optional<std::string> old_;
-};
-
 /// A fresh, empty cache folder for one test.
 fs::path fresh_cache_dir(const std::string& name) {
   const fs::path dir = fs::temp_directory_path() /
@@ -50,6 +26,13 @@ fs::path fresh_cache_dir(const std::string& name) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
+}
+
+std::string read_text(const fs::path& file) {
+  std::ifstream in(file);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
 }
 
 std::size_t files_in(const fs::path& dir) {
@@ -66,8 +49,8 @@ KernelConfig planar_config(Engine& engine) {
 
 TEST(StreamingCalibration, MeasuresOnceThenReadsItsCacheFile) {
   const fs::path dir = fresh_cache_dir("cache");
-  ScopedEnv cache("REFRACT_CACHE_DIR", dir.string());
-  ScopedEnv threshold("REFRACT_STREAMING_THRESHOLD", std::nullopt);
+  ScopedEnvironment cache("REFRACT_CACHE_DIR", dir.string());
+  ScopedEnvironment threshold("REFRACT_STREAMING_THRESHOLD", std::nullopt);
   Engine engine;
   if (!engine.device().is_cpu) GTEST_SKIP() << "only CPU devices are calibrated";
   const StreamingCalibration measured = engine.streaming_calibration();
@@ -105,20 +88,14 @@ TEST(StreamingCalibration, MeasuresOnceThenReadsItsCacheFile) {
 
 TEST(StreamingCalibration, ACacheFileCutShortOrOfAnotherDeviceIsMeasuredAgain) {
   const fs::path dir = fresh_cache_dir("corrupt");
-  ScopedEnv cache("REFRACT_CACHE_DIR", dir.string());
-  ScopedEnv threshold("REFRACT_STREAMING_THRESHOLD", std::nullopt);
+  ScopedEnvironment cache("REFRACT_CACHE_DIR", dir.string());
+  ScopedEnvironment threshold("REFRACT_STREAMING_THRESHOLD", std::nullopt);
   Engine engine;
   if (!engine.device().is_cpu) GTEST_SKIP() << "only CPU devices are calibrated";
   engine.streaming_calibration();
   ASSERT_EQ(files_in(dir), 1u);
   const fs::path file = fs::directory_iterator(dir)->path();
-  std::string text;
-  {
-    std::ifstream in(file);
-    std::ostringstream s;
-    s << in.rdbuf();
-    text = s.str();
-  }
+  const std::string text = read_text(file);
   for (const std::string& broken :
        {text.substr(0, text.size() - 4),  // no "end"
         std::string("refract streaming calibration 1\ndevice another device\nthreshold_bytes 0\n"
@@ -131,19 +108,16 @@ TEST(StreamingCalibration, ACacheFileCutShortOrOfAnotherDeviceIsMeasuredAgain) {
     }
     Engine again;
     EXPECT_EQ(again.streaming_calibration().source, "measured") << broken;
-    std::ifstream in(file);
-    std::ostringstream s;
-    s << in.rdbuf();
-    EXPECT_NE(s.str().find("\nend\n"), std::string::npos) << "rewritten whole";
+    EXPECT_NE(read_text(file).find("\nend\n"), std::string::npos) << "rewritten whole";
   }
   fs::remove_all(dir);
 }
 
 TEST(StreamingCalibration, TheEnvironmentOverridesTheMeasurement) {
   const fs::path dir = fresh_cache_dir("env");
-  ScopedEnv cache("REFRACT_CACHE_DIR", dir.string());
+  ScopedEnvironment cache("REFRACT_CACHE_DIR", dir.string());
   {
-    ScopedEnv threshold("REFRACT_STREAMING_THRESHOLD", "never");
+    ScopedEnvironment threshold("REFRACT_STREAMING_THRESHOLD", "never");
     Engine engine;
     EXPECT_EQ(engine.streaming_calibration().threshold_bytes, StreamingCalibration::never);
     EXPECT_EQ(engine.streaming_calibration().source, "REFRACT_STREAMING_THRESHOLD");
@@ -151,7 +125,7 @@ TEST(StreamingCalibration, TheEnvironmentOverridesTheMeasurement) {
                                 TraceOptions::Streaming::automatic));
   }
   {
-    ScopedEnv threshold("REFRACT_STREAMING_THRESHOLD", "4000000");
+    ScopedEnvironment threshold("REFRACT_STREAMING_THRESHOLD", "4000000");
     Engine engine;
     const KernelConfig c = planar_config(engine);
     EXPECT_EQ(engine.streaming_calibration().threshold_bytes, 4000000u);
@@ -162,7 +136,7 @@ TEST(StreamingCalibration, TheEnvironmentOverridesTheMeasurement) {
     }
   }
   for (const char* bad : {"twelve", "-5", "12 MB"}) {
-    ScopedEnv threshold("REFRACT_STREAMING_THRESHOLD", bad);
+    ScopedEnvironment threshold("REFRACT_STREAMING_THRESHOLD", bad);
     Engine engine;
     try {
       engine.streaming_calibration();
@@ -178,8 +152,8 @@ TEST(StreamingCalibration, TheEnvironmentOverridesTheMeasurement) {
 
 TEST(StreamingCalibration, TheRulesBeforeTheThreshold) {
   const fs::path dir = fresh_cache_dir("rules");
-  ScopedEnv cache("REFRACT_CACHE_DIR", dir.string());
-  ScopedEnv threshold("REFRACT_STREAMING_THRESHOLD", std::nullopt);
+  ScopedEnvironment cache("REFRACT_CACHE_DIR", dir.string());
+  ScopedEnvironment threshold("REFRACT_STREAMING_THRESHOLD", std::nullopt);
   Engine engine;
   const KernelConfig planar = planar_config(engine);
   const std::size_t big = std::size_t{1} << 24;
@@ -191,10 +165,6 @@ TEST(StreamingCalibration, TheRulesBeforeTheThreshold) {
   TraceOptions o;
   o.rays_per_item = 16;
   EXPECT_FALSE(engine.streams(engine.config_for(o, Layout::oct32, Outputs{}), big,
-                              TraceOptions::Streaming::automatic));
-  Outputs five = Outputs::none();
-  five.transmitted = five.reflected = five.status = five.eta = five.cos_theta_t = true;
-  EXPECT_FALSE(engine.streams(engine.config_for(o, Layout::planar, five), big,
                               TraceOptions::Streaming::automatic));
   EXPECT_EQ(files_in(dir), 0u);
   fs::remove_all(dir);
