@@ -73,7 +73,7 @@ void check_indices(double eta1, double eta2, Precision precision) {
     check_float(eta2, "eta2");
   }
   if (precision == Precision::float_fast) {
-    // -cl-fast-relaxed-math lets the compiler assume no Inf/NaN ever arises. The stable forms
+    // -cl-finite-math-only lets the compiler assume no Inf/NaN ever arises. The stable forms
     // keep every intermediate finite only while the ratio stays inside this range, so the tier
     // refuses what it could not classify.
     double ratio = eta1 / eta2;
