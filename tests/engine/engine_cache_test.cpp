@@ -129,8 +129,10 @@ TEST(ProgramCache, AutomaticRaysPerItemFollowsTheLayoutOnCpus) {
   TraceOptions dbl;
   dbl.precision = Precision::float64;
   EXPECT_EQ(engine.config_for(dbl, Layout::planar, all).rays_per_item, 8);
+  // Double arithmetic on float storage measured faster at 16 lanes (docs/benchmark.md).
   dbl.precision = Precision::mixed;
-  EXPECT_EQ(engine.config_for(dbl, Layout::packed, all).rays_per_item, 8);
+  EXPECT_EQ(engine.config_for(dbl, Layout::packed, all).rays_per_item, 16);
+  EXPECT_EQ(engine.config_for(dbl, Layout::xyzw, all).rays_per_item, 8);
   TraceOptions one;
   one.rays_per_item = 1;
   EXPECT_EQ(engine.config_for(one, Layout::planar, all).rays_per_item, 1);
