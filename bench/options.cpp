@@ -135,7 +135,7 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
       app.add_option(
              "--streaming", streaming,
              "Output stores, one variant each: auto (the library's choice: streaming stores "
-             "for 8/16 rays per work-item where a launch outgrows a quarter of the cache), always, "
+             "for 8/16 rays per work-item from the size the device's calibration found), always, "
              "never "
              "(default auto; --quick: auto, and never for one variant)")
           ->delimiter(',')

@@ -48,8 +48,7 @@ struct TraceOptions {
   /// 16-ray work-items compiled by Clang (PoCL and most drivers), on 64-byte aligned outputs.
   enum class Streaming {
     automatic,  ///< On CPUs where one launch moves at least the device's measured threshold
-                ///< (Engine::streaming_calibration), not for oct32 (where they measured slower:
-                ///< docs/benchmark.md).
+                ///< (Engine::streaming_calibration).
     always,
     never,
   };

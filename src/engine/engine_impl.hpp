@@ -105,6 +105,18 @@ struct Engine::Impl {
 /// float tiers) representable as float, and (float-fast) their ratio within [2^-20, 2^20].
 void check_indices(double eta1, double eta2, Precision precision);
 
+/// Bytes one ray moves in `layout` and `precision`: the per-ray inputs present, read, and the
+/// outputs written (host_batch.cpp sizes chunks with it, streaming.cpp launches).
+inline std::size_t bytes_per_ray(Layout layout, Precision precision, const PerInput<bool>& present,
+                                 Outputs outputs) {
+  std::size_t bytes = 0;
+  for (const auto& row : input_table)
+    if (present[row.id]) bytes += element_bytes(row.kind, layout, precision);
+  for (const auto& row : output_table)
+    if (outputs.has(row.id)) bytes += element_bytes(row.kind, layout, precision);
+  return bytes;
+}
+
 /// Whether n is a lane width the kernels are built for (1, 4, 8, 16).
 bool valid_rays_per_item(int n);
 /// Rays per work-item when TraceOptions::rays_per_item is 0 (kernel_config.cpp).

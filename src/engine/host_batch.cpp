@@ -54,8 +54,7 @@ void poison(const HostBatch& h) {
         std::fill_n(static_cast<float*>(o.data), o.size, std::numeric_limits<float>::quiet_NaN());
         break;
       case ElementType::f64:
-        std::fill_n(static_cast<double*>(o.data), o.size,
-                    std::numeric_limits<double>::quiet_NaN());
+        std::fill_n(static_cast<double*>(o.data), o.size, std::numeric_limits<double>::quiet_NaN());
         break;
       case ElementType::u16:
         std::fill_n(static_cast<std::uint16_t*>(o.data), o.size, std::uint16_t{0x7e00});
@@ -102,8 +101,9 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
                           std::string(to_string(layout)) + "' with precision '" +
                           std::string(to_string(p)) + "' stores " + std::string(to_string(want)));
     const bool planes = kind == ElementKind::vector && info(layout).planar;
-    const std::size_t need =
-        planes ? (n == 0 ? 0 : 2 * stride + n) : (kind == ElementKind::vector ? values_per_ray(layout) : 1) * n;
+    const std::size_t need = planes
+                                 ? (n == 0 ? 0 : 2 * stride + n)
+                                 : (kind == ElementKind::vector ? values_per_ray(layout) : 1) * n;
     if (planes ? a.size < need : a.size != need)
       throw ArgumentError("HostBatch::" + std::string(name) + " holds " + std::to_string(a.size) +
                           " values; " + std::to_string(n) + " rays in layout '" +
@@ -144,11 +144,7 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
 
   const bool in_place = zero_copy();
   std::size_t chunk = max_rays_per_launch(layout, p);
-  std::size_t bytes_per_ray = 0;
-  for (const auto& row : input_table)
-    if (present[row.id]) bytes_per_ray += element_bytes(row.kind, layout, p);
-  for (const auto& row : output_table)
-    if (outs.has(row.id)) bytes_per_ray += element_bytes(row.kind, layout, p);
+  const std::size_t bytes_per_ray = refract::bytes_per_ray(layout, p, present, outs);
   if (!in_place) {
     // Device memory of its own: every buffer of the two chunks in flight must fit in it at once,
     // with a quarter left for everything else (the per-buffer allocation limit alone can be a
@@ -190,8 +186,8 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
           std::vector<Transfer> t;
           if (kind == ElementKind::vector && planar) {
             for (std::size_t c = 0; c < 3; ++c)
-              t.push_back({{}, (c * stride + first) * element, c * count * element,
-                           count * element});
+              t.push_back(
+                  {{}, (c * stride + first) * element, c * count * element, count * element});
           } else {
             const std::size_t per_ray = element_bytes(kind, layout, p);
             t.push_back({{}, first * per_ray, 0, count * per_ray});
@@ -252,8 +248,7 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
             // Mapping is what makes the host pointer's contents defined after the kernel.
             const Transfer& t0 = transfers.front();
             const std::size_t bytes = transfers.back().device_offset + transfers.back().bytes;
-            void* mapped =
-                q.enqueueMapBuffer(t0.buffer, CL_FALSE, CL_MAP_READ, 0, bytes, &after);
+            void* mapped = q.enqueueMapBuffer(t0.buffer, CL_FALSE, CL_MAP_READ, 0, bytes, &after);
             q.enqueueUnmapMemObject(t0.buffer, mapped, nullptr, &last);
           } else {
             for (const Transfer& x : transfers)

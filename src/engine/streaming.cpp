@@ -36,10 +36,13 @@ constexpr double kStreamingWins = 0.95;
 constexpr const char* kCacheHeader = "refract streaming calibration 1";
 
 std::uint64_t launch_bytes(const KernelConfig& c, std::size_t count) {
-  std::uint64_t per_ray = 2 * bytes_per_vector(c.layout, c.precision);
-  for (const auto& row : output_table)
-    if (c.outputs.has(row.id)) per_ray += element_bytes(row.kind, c.layout, c.precision);
-  return per_ray * count;
+  // The inputs such a launch reads: the rays, and the per-ray inputs its effects take.
+  PerInput<bool> present;
+  for (const auto& row : input_table) present[row.id] = row.default_on;
+  present.wavelength = c.indices == IndexSource::formula || c.indices == IndexSource::table;
+  present.interface_index = c.per_ray_interface;
+  return static_cast<std::uint64_t>(bytes_per_ray(c.layout, c.precision, present, c.outputs)) *
+         count;
 }
 
 /// FNV-1a of the device's description: one cache file per device and driver.
@@ -181,8 +184,9 @@ StreamingCalibration measure_streaming(Engine& engine, Engine::Impl& impl);
 bool Engine::streams(const KernelConfig& c, std::size_t count, TraceOptions::Streaming mode) {
   if (mode == TraceOptions::Streaming::always) return true;
   if (mode == TraceOptions::Streaming::never || !impl_->info.is_cpu) return false;
-  // oct32 is bound by its encoding, not by memory: streaming stores measured 0.67x there.
-  if (c.layout == Layout::oct32) return false;
+  // Every layout alike: oct32, bound by its encoding, once measured 0.67x with streaming stores
+  // and was excluded; with whole-vector stores streamed and ordinary measured the same there
+  // (docs/results/oct32-streaming.txt).
   // Any number of outputs: the effects ladder's polarised step (six output arrays) ran 1.6x
   // faster with streaming stores than with ordinary ones once every store was one aligned 64-byte
   // vector (docs/benchmark.md, "What each effect costs"); with the stores split in three it had

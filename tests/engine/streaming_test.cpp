@@ -133,6 +133,12 @@ TEST(StreamingCalibration, TheEnvironmentOverridesTheMeasurement) {
       // 49 bytes a ray: 81632 rays move 3999968 bytes, 81633 move 4000017.
       EXPECT_FALSE(engine.streams(c, 81632, TraceOptions::Streaming::automatic));
       EXPECT_TRUE(engine.streams(c, 81633, TraceOptions::Streaming::automatic));
+      // The per-ray inputs count too: a dispersive launch also reads a 4-byte wavelength per ray
+      // (53 bytes: 75471 rays move 3999963 bytes, 75472 move 4000016).
+      KernelConfig dispersive = c;
+      dispersive.indices = IndexSource::formula;
+      EXPECT_FALSE(engine.streams(dispersive, 75471, TraceOptions::Streaming::automatic));
+      EXPECT_TRUE(engine.streams(dispersive, 75472, TraceOptions::Streaming::automatic));
     }
   }
   for (const char* bad : {"twelve", "-5", "12 MB"}) {
@@ -162,11 +168,6 @@ TEST(StreamingCalibration, TheRulesBeforeTheThreshold) {
   // Below 1 MiB a launch keeps ordinary stores without asking for a calibration.
   EXPECT_FALSE(engine.streams(planar, 20000, TraceOptions::Streaming::automatic));
   EXPECT_EQ(files_in(dir), 0u) << "a small launch must not measure";
-  TraceOptions o;
-  o.rays_per_item = 16;
-  EXPECT_FALSE(engine.streams(engine.config_for(o, Layout::oct32, Outputs{}), big,
-                              TraceOptions::Streaming::automatic));
-  EXPECT_EQ(files_in(dir), 0u);
   fs::remove_all(dir);
 }
 
