@@ -34,7 +34,7 @@
 //   REFRACT_OUTPUT_MASK    the outputs written (outputs.cl): the others are neither computed nor
 //                          written, and their buffers may be NULL
 //   REFRACT_INDICES, REFRACT_PER_RAY_INTERFACE  where the indices come from (indices.cl)
-//   REFRACT_METHOD_NAME, REFRACT_METHOD_WHITTED, REFRACT_NO_TIR, REFRACT_TIR_POLICY,
+//   REFRACT_METHOD_NAME, REFRACT_ANY_LENGTH, REFRACT_NO_TIR, REFRACT_TIR_POLICY,
 //   REFRACT_FRESNEL        the formula and the effects (trace_rays.cl)
 //   REFRACT_FAST, REFRACT_COMPUTE_DOUBLE, REFRACT_STORAGE_DOUBLE  the precision tier
 //                          (refract_types.h)

@@ -3,8 +3,9 @@
 // trace.cl. Build options (all chosen by the host from the effects a scene needs; compile-time
 // constants, so the `if`s on them leave only this build's arithmetic):
 //   REFRACT_METHOD_NAME    refract_<heckbert|whitted|other>_<textbook|stable> (the formula files)
-//   REFRACT_METHOD_WHITTED 1 for Whitted's method, which takes I of any length: R and the
-//                          Fresnel cosine are normalised
+//   REFRACT_ANY_LENGTH     1 where the formula takes I and N of any non-zero length (Whitted's
+//                          method, every stable form): R, the Fresnel cosine and cos(theta_t)
+//                          come from the normalised geometry (vec3.cl, refract_incidence_of)
 //   REFRACT_NO_TIR         1 where the scene cannot totally reflect any ray: no TIR test at all
 //   REFRACT_TIR_POLICY     T under total internal reflection: 1 the zero vector, 2 reflect (T = R)
 //   REFRACT_FRESNEL        0 none, 1 Schlick, 2 exact dielectric
@@ -39,8 +40,10 @@ inline REFRACT_FN(ray_result)
                            REFRACT_METHOD(_terms) terms_leaving) {
   REFRACT_FN(ray_result) o;
   invalid |= REFRACT_FN(refract_invalid3)(i) | REFRACT_FN(refract_invalid3)(n);
-  // A ray leaving medium 2 sees the surface from the other side (the one rule, orientation.h).
-  refract_mask_v leaving = REFRACT_LEAVING(REFRACT_FN(refract_dot3)(i, n));
+  // A ray leaving medium 2 sees the surface from the other side (the one rule, orientation.h),
+  // decided from the exact sign of I·N for the values given, not from a rounded dot product
+  // (vec3.cl, refract_dot3_positive).
+  refract_mask_v leaving = REFRACT_FN(refract_dot3_positive)(i, n);
   refract_vec3_v n_oriented = REFRACT_FN(refract_select3)(n, REFRACT_FN(refract_neg3)(n), leaving);
   refract_real_v eta_i = leaving ? eta2 : eta1;
   refract_real_v eta_t = leaving ? eta1 : eta2;
@@ -54,8 +57,13 @@ inline REFRACT_FN(ray_result)
       REFRACT_METHOD(_with_terms)(i, n_oriented, terms, &refracted);
   // Proved impossible by the effect analysis for every ray the scene allows.
   if (REFRACT_NO_TIR) total_internal_reflection = (refract_mask_v)(0);
-  refract_vec3_v reflected = REFRACT_METHOD_WHITTED
-                                 ? REFRACT_FN(refract_reflect_any_length)(i, n_oriented)
+  // Unit I and N (the textbook forms' assumption) or the normalised geometry; in the latter the
+  // formula computed the same geometry, and the compiler keeps one copy.
+  REFRACT_FN(refract_incidence) g;
+  if (REFRACT_ANY_LENGTH) g = REFRACT_FN(refract_incidence_of)(i, n_oriented);
+  refract_vec3_v unit_normal = REFRACT_ANY_LENGTH ? g.normal : n_oriented;
+  refract_vec3_v reflected = REFRACT_ANY_LENGTH
+                                 ? REFRACT_FN(refract_fma3)(g.normal, g.cos1, g.tangential)
                                  : REFRACT_FN(refract_reflect)(i, n_oriented);
   refract_mask_v no_t = total_internal_reflection | invalid;
 
@@ -72,12 +80,10 @@ inline REFRACT_FN(ray_result)
   // cos(theta_t) of the unit T, clamped to [0, 1] against rounding.
   o.cos_theta_t =
       no_t ? REFRACT_R(0)
-           : clamp(-REFRACT_FN(refract_dot3)(refracted, n_oriented), REFRACT_R(0), REFRACT_R(1));
+           : clamp(-REFRACT_FN(refract_dot3)(refracted, unit_normal), REFRACT_R(0), REFRACT_R(1));
 
   if (REFRACT_FRESNEL != REFRACT_FRESNEL_NONE) {
-    refract_real_v cos_i = -REFRACT_FN(refract_dot3)(i, n_oriented);
-    if (REFRACT_METHOD_WHITTED)
-      cos_i = REFRACT_DIV(cos_i, REFRACT_SQRT(REFRACT_FN(refract_dot3)(i, i)));
+    refract_real_v cos_i = REFRACT_ANY_LENGTH ? g.cos1 : -REFRACT_FN(refract_dot3)(i, n_oriented);
     cos_i = clamp(cos_i, REFRACT_R(0), REFRACT_R(1));
     if (REFRACT_FRESNEL == REFRACT_FRESNEL_SCHLICK) {
       o.reflectance = REFRACT_FN(refract_fresnel_schlick)(cos_i, o.cos_theta_t, eta_i, eta_t);

@@ -89,6 +89,19 @@ constexpr bool leaving(T i_dot_n) {
   return REFRACT_LEAVING(i_dot_n);
 }
 
+/// The exact sign (-1, 0 or +1) of a·b for finite 3-vectors of float or double values, with no
+/// rounded dot product: the sign the kernels decide a ray's side from (kernels/types/vec3.cl,
+/// refract_dot3_positive). A rounded I·N of a near-grazing ray (|I·N| < ~u |I||N|) has the wrong
+/// sign, or 0, for a fifth of such rays. NaN and infinite components give 0 (such rays are
+/// invalid input whatever their side).
+REFRACT_ENGINE_API int dot_sign(const double (&a)[3], const double (&b)[3]);
+
+/// The orientation rule on the exact sign: true where the ray with incident direction I
+/// (towards the surface) and normal N (into medium 1) leaves medium 2, I·N > 0 exactly.
+inline bool leaving(const double (&incident)[3], const double (&normal)[3]) {
+  return dot_sign(incident, normal) > 0;
+}
+
 REFRACT_ENGINE_API std::string_view to_string(Status s);
 REFRACT_ENGINE_API std::string_view to_string(TirPolicy t);
 REFRACT_ENGINE_API std::string_view to_string(FresnelModel f);

@@ -3,15 +3,19 @@
 // Under total internal reflection the caller uses R = 1.
 
 // Exact: r_s = (n1 cos_i - n2 cos_t)/(n1 cos_i + n2 cos_t), r_p = (n2 cos_i - n1 cos_t)/(n2 cos_i +
-// n1 cos_t); returns |r_s|^2 and |r_p|^2. A ray grazing the surface (cos_i = cos_t = 0, possible
-// only with equal indices) is fully reflected, the limit of both ratios.
+// n1 cos_t); returns |r_s|^2 and |r_p|^2. Both denominators vanish only where cos_i = cos_t = 0,
+// a grazing ray between equal indices. Between equal indices there is no interface: nothing is
+// reflected at any angle (0 exactly, not the rounding of cos_i - cos_t, nor at grazing the limit 1
+// of the ratios at unequal indices).
 inline void REFRACT_FN(refract_fresnel_dielectric)(refract_real_v cos_i, refract_real_v cos_t,
                                                    refract_real_v eta_i, refract_real_v eta_t,
                                                    refract_real_v* rs2, refract_real_v* rp2) {
   refract_real_v a = eta_i * cos_i, b = eta_t * cos_t;
   refract_real_v c = eta_t * cos_i, d = eta_i * cos_t;
-  refract_real_v rs = a + b > REFRACT_R(0) ? REFRACT_DIV(a - b, a + b) : REFRACT_R(1);
-  refract_real_v rp = c + d > REFRACT_R(0) ? REFRACT_DIV(c - d, c + d) : REFRACT_R(1);
+  refract_mask_v reflects = (a + b > REFRACT_R(0)) & (eta_i != eta_t);
+  refract_real_v rs = reflects ? REFRACT_DIV(a - b, a + b) : REFRACT_R(0);
+  refract_real_v rp = (c + d > REFRACT_R(0)) & (eta_i != eta_t) ? REFRACT_DIV(c - d, c + d)
+                                                                 : REFRACT_R(0);
   *rs2 = rs * rs;
   *rp2 = rp * rp;
 }

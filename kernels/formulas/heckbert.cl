@@ -44,14 +44,22 @@ inline refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, re
       i, n, REFRACT_FN(refract_heckbert_textbook_index_terms)(eta_i, eta_t), t);
 }
 
-// Stable form.
-//  - 1 - eta^2 is formed from the indices: eta_t - eta_i is exact when they are within a factor 2
-//    (Sterbenz), so thin layers of air keep their index step instead of rounding eta to 1.
-//  - cos^2(theta_t) = (eta c1)^2 + (1 - eta^2) with one fma: no 1 - c1^2 that drops c1 at grazing.
-//  - eta c1 - c2 = -(1 - eta^2)/(eta c1 + c2): no cancellation when eta ~ 1.
-//  - eta_i == eta_t returns I bit for bit (signed zeros included).
-//  For absurd ratios (eta > ~1e19 in float) 1 - eta^2 overflows to -inf and the ray is reported as
-//  totally reflected, never as NaN.
+// Stable form. I and N of any non-zero finite length (docs/numerics.md, "Heckbert", "Large
+// ratios"); the geometry (N_hat, c1, the tangential part of I_hat and sin^2 theta1, each accurate
+// relative to itself) from refract_incidence_of (vec3.cl).
+//  - cos^2(theta_t) from the better of two forms, per ray: 1 - eta^2 sin^2(theta1) where
+//    theta1 < 45 degrees (sin^2 < c1^2): there c1's absolute error, amplified by eta^2, would
+//    dominate once eta >> 1 (leaving a dense medium near normal incidence); (eta c1)^2 + (1 - eta^2)
+//    with one fma elsewhere: at grazing sin^2 theta1 rounds c1 away. 1 - eta^2 is formed from the
+//    indices: eta_t - eta_i is exact when they are within a factor 2 (Sterbenz), so thin layers of
+//    air keep their index step.
+//  - T = eta (I_hat + c1 N_hat) - c2 N_hat, i.e. the note's eta I + (eta c1 - c2) N with the
+//    tangential part taken whole: no cancellation anywhere, and |T|^2 = eta^2 sin^2 + c2^2 = 1 to a
+//    few u because both come from the same sin^2.
+//  - eta_i == eta_t returns I unchanged where it is unit within rounding, else I_hat.
+//  For absurd ratios (eta^2 beyond the largest finite value) eta sin^2 theta1 overflows to +inf
+//  and the ray is reported as totally reflected, never as NaN; at exact normal incidence (I x N
+//  = 0) it is refracted, T = -N_hat.
 #define REFRACT_HECKBERT_STABLE_TERMS(X) X(real, eta) X(real, one_minus_eta2) X(mask, same_index)
 REFRACT_INDEX_TERMS(refract_heckbert_stable, REFRACT_HECKBERT_STABLE_TERMS)
 
@@ -67,19 +75,23 @@ inline REFRACT_FN(refract_heckbert_stable_terms)
 inline refract_mask_v REFRACT_FN(refract_heckbert_stable_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_heckbert_stable_terms) k,
     refract_vec3_v* t) {
-  refract_real_v c1 = -REFRACT_FN(refract_dot3)(i, n);
-  refract_real_v eta_c1 = k.eta * c1;
-  refract_real_v cos2_theta_t = fma(eta_c1, eta_c1, k.one_minus_eta2);
+  REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
+  refract_real_v eta_c1 = k.eta * g.cos1;
+  refract_real_v cos2_theta_t = g.cos1 * g.cos1 > g.sin2
+                                    ? fma(-(k.eta * g.sin2), k.eta, REFRACT_R(1))
+                                    : fma(eta_c1, eta_c1, k.one_minus_eta2);
   refract_mask_v total_internal_reflection = !(cos2_theta_t >= REFRACT_R(0));
-  refract_real_v c2 = REFRACT_SQRT(fmax(cos2_theta_t, REFRACT_R(0)));
-  refract_real_v denom = eta_c1 + c2;
-  // denom is 0 only for a grazing ray with eta == 1, where the coefficient is 0.
-  refract_real_v normal_coeff =
-      denom > REFRACT_R(0) ? REFRACT_DIV(-k.one_minus_eta2, denom) : REFRACT_R(0);
+  // c2 at least 8 epsilon: at the critical angle (cos^2 within rounding of 0) the tangential
+  // part's own rounding (~u off the surface) must not carry T to the wrong side; the floor moves
+  // T by at most 8 epsilon there, and nowhere else (outside the TIR band c2 > 8 sqrt(u)).
+  refract_real_v c2 =
+      fmax(REFRACT_SQRT(fmax(cos2_theta_t, REFRACT_R(0))), REFRACT_R(8) * REFRACT_REAL_EPSILON);
   refract_vec3_v refracted =
-      REFRACT_FN(refract_fma3)(n, normal_coeff, REFRACT_FN(refract_scale3)(i, k.eta));
-  *t = REFRACT_FN(refract_zero_where3)(REFRACT_FN(refract_select3)(refracted, i, k.same_index),
-                                       total_internal_reflection);
+      REFRACT_FN(refract_fma3)(g.normal, -c2, REFRACT_FN(refract_scale3)(g.tangential, k.eta));
+  *t = REFRACT_FN(refract_zero_where3)(
+      REFRACT_FN(refract_select3)(refracted, REFRACT_FN(refract_unchanged_direction)(i, g),
+                                  k.same_index),
+      total_internal_reflection);
   return total_internal_reflection;
 }
 

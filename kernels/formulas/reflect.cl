@@ -6,11 +6,10 @@ inline refract_vec3_v REFRACT_FN(refract_reflect)(refract_vec3_v i, refract_vec3
   return REFRACT_FN(refract_fma3)(n, REFRACT_R(2) * c1, i);
 }
 
-// Reflection of an incident direction of any non-zero length (Whitted's method accepts one):
-// R = (I + 2 c1 N)/|I| with c1 = -I·N, computed on a power-of-two rescaled copy of I so that
-// |I|^2 cannot overflow.
+// Reflection for I and N of any non-zero finite length (Whitted's method and every stable form
+// accept them): R = I_hat + 2 c1 N_hat = (I_hat + c1 N_hat) + c1 N_hat, from the geometry of
+// refract_incidence_of (vec3.cl): unit to a few u, and the tangential part never cancels.
 inline refract_vec3_v REFRACT_FN(refract_reflect_any_length)(refract_vec3_v i, refract_vec3_v n) {
-  refract_vec3_v is = REFRACT_FN(refract_rescale_pow2)(i);
-  refract_vec3_v r = REFRACT_FN(refract_reflect)(is, n);
-  return REFRACT_FN(refract_div3)(r, REFRACT_SQRT(REFRACT_FN(refract_dot3)(is, is)));
+  REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
+  return REFRACT_FN(refract_fma3)(g.normal, g.cos1, g.tangential);
 }

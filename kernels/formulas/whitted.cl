@@ -46,14 +46,21 @@ inline refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_v i, ref
       i, n, REFRACT_FN(refract_whitted_textbook_index_terms)(eta_i, eta_t), t);
 }
 
-// Stable form. With d = -I·N and s = sqrt((n^2 - 1)|I|^2 + d^2), the note's T' equals
-// (I + (d - s) N)/s: the division by d that blows up at grazing cancels. Everything is then scaled
-// by sigma = min(1, eta) so every term stays bounded for any index ratio:
-//   A = sigma d,  K = sigma^2 (n^2 - 1) in (-1, 1),  s' = sqrt(A^2 + K |I|^2),
-//   T ~ sigma I + (A - s') N,  A - s' = -K |I|^2/(A + s')   (no cancellation near eta = 1).
-// I is first rescaled by a power of two (exact), so the result does not depend on |I| at all and
-// |I|^2 neither overflows nor underflows.
-#define REFRACT_WHITTED_STABLE_TERMS(X) X(real, sigma) X(real, k)
+// Stable form. I and N of any non-zero finite length; the geometry (N_hat, c1, the tangential
+// part of I_hat, sin^2 theta1) from refract_incidence_of (vec3.cl), as in heckbert.cl. With
+// I' = I_hat/c1, J = I' + N_hat = tangential/c1 and alpha = c1/sqrt(n^2 - sin^2 theta1), the note's
+// T' = alpha J - N_hat is tangential/s - N_hat, s = sqrt(n^2 - sin^2 theta1): multiplied through by
+// s, the division by c1 that blows up at grazing and the one by s that blows up at the critical
+// angle cancel. Everything is scaled by sigma = min(1, eta) so every term stays bounded for any
+// index ratio:
+//   K = sigma^2 (n^2 - 1) in (-1, 1),  s'^2 = sigma^2 (n^2 - sin^2) = (sigma c1)^2 + K,
+//   T' ~ sigma tangential - s' N_hat,  T = T'/|T'| (Whitted's last step).
+// s'^2 from the better form per ray, as in heckbert.cl: sigma^2 n^2 - sigma^2 sin^2 where
+// theta1 < 45 degrees, (sigma c1)^2 + K elsewhere. s'^2 = 0 exactly (the critical angle) refracts
+// along the surface: only s'^2 < 0 is total reflection. eta_i == eta_t returns I unchanged where it
+// is unit within rounding, else I_hat (as the other two formulas do).
+#define REFRACT_WHITTED_STABLE_TERMS(X) \
+  X(real, sigma) X(real, sigma2) X(real, sigma2_n2) X(real, sigma_n) X(real, k) X(mask, same_index)
 REFRACT_INDEX_TERMS(refract_whitted_stable, REFRACT_WHITTED_STABLE_TERMS)
 
 inline REFRACT_FN(refract_whitted_stable_terms)
@@ -66,32 +73,39 @@ inline REFRACT_FN(refract_whitted_stable_terms)
   // 1 - r^2 from the indices themselves (hi - lo is exact when they are within a factor 2).
   refract_real_v w = REFRACT_DIV(hi - lo, hi) * (REFRACT_R(1) + r);
   terms.sigma = into_denser ? r : REFRACT_R(1);
+  terms.sigma2 = terms.sigma * terms.sigma;
+  // sigma^2 n^2: 1 into the denser medium (sigma = eta = 1/n), n^2 = r^2 out of it (sigma = 1).
+  terms.sigma2_n2 = into_denser ? REFRACT_R(1) : r * r;
+  terms.sigma_n = into_denser ? REFRACT_R(1) : r;
   terms.k = into_denser ? w : -w;  // K = sigma^2 (n^2 - 1)
+  terms.same_index = eta_i == eta_t;
   return terms;
 }
 
 inline refract_mask_v REFRACT_FN(refract_whitted_stable_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_whitted_stable_terms) terms,
     refract_vec3_v* t) {
-  refract_vec3_v is = REFRACT_FN(refract_rescale_pow2)(i);
-  refract_real_v d = -REFRACT_FN(refract_dot3)(is, n);
-  refract_real_v length2 = REFRACT_FN(refract_dot3)(is, is);
-  refract_real_v k_length2 = terms.k * length2;
-  refract_real_v a = terms.sigma * d;
-  refract_real_v radicand = fma(a, a, k_length2);
-  refract_mask_v total_internal_reflection = !(radicand > REFRACT_R(0));
-  refract_real_v s = REFRACT_SQRT(fmax(radicand, REFRACT_R(0)));
-  refract_real_v denom = a + s;
-  refract_real_v normal_coeff =
-      denom > REFRACT_R(0) ? REFRACT_DIV(-k_length2, denom) : REFRACT_R(0);
+  REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
+  refract_real_v a = terms.sigma * g.cos1;
+  refract_real_v radicand = g.cos1 * g.cos1 > g.sin2
+                                ? fma(-terms.sigma2, g.sin2, terms.sigma2_n2)
+                                : fma(a, a, terms.k);
+  refract_mask_v total_internal_reflection = !(radicand >= REFRACT_R(0));
+  // s' = sigma n cos(theta_t) at least 8 epsilon sigma n, as heckbert.cl floors c2: at the critical
+  // angle the tangential part's rounding must not carry T to the wrong side.
+  refract_real_v s = fmax(REFRACT_SQRT(fmax(radicand, REFRACT_R(0))),
+                          terms.sigma_n * (REFRACT_R(8) * REFRACT_REAL_EPSILON));
   refract_vec3_v t_prime =
-      REFRACT_FN(refract_fma3)(n, normal_coeff, REFRACT_FN(refract_scale3)(is, terms.sigma));
+      REFRACT_FN(refract_fma3)(g.normal, -s, REFRACT_FN(refract_scale3)(g.tangential, terms.sigma));
   refract_real_v t_length2 = REFRACT_FN(refract_dot3)(t_prime, t_prime);
-  // T'·N = -s' < 0 in exact arithmetic; a vanishing T' means the ratio is beyond what the
-  // precision resolves (|ratio| ~ 1e-20 at normal incidence): report it, never divide 0 by 0.
+  // |T'|^2 = sigma^2 n^2 > 0 in exact arithmetic; a vanishing T' means the ratio is beyond what
+  // the precision resolves (|ratio| ~ 1e-20 at normal incidence): report it, never divide 0 by 0.
   total_internal_reflection |= !(t_length2 > REFRACT_R(0));
-  *t = REFRACT_FN(refract_zero_where3)(REFRACT_FN(refract_div3)(t_prime, REFRACT_SQRT(t_length2)),
-                                       total_internal_reflection);
+  refract_vec3_v refracted = REFRACT_FN(refract_div3)(t_prime, REFRACT_SQRT(t_length2));
+  *t = REFRACT_FN(refract_zero_where3)(
+      REFRACT_FN(refract_select3)(refracted, REFRACT_FN(refract_unchanged_direction)(i, g),
+                                  terms.same_index),
+      total_internal_reflection);
   return total_internal_reflection;
 }
 

@@ -26,6 +26,9 @@
 #undef refract_convert_store_v
 #undef refract_convert_float_v
 #undef refract_convert_uchar_v
+#undef refract_as_real_v
+#undef refract_convert_double_v
+#undef refract_wide_mask_v
 // One lane is the plain scalar: its types and conversions have no lane count in their names.
 #if REFRACT_LANES == 1
 #define refract_real_v refract_real
@@ -46,6 +49,9 @@
 #define refract_convert_store_v(x) ((refract_store_t)(x))
 #define refract_convert_float_v(x) ((float)(x))
 #define refract_convert_uchar_v(x) ((uchar)(x))
+#define refract_as_real_v(x) refract_as_real1(x)
+#define refract_convert_double_v(x) ((double)(x))
+#define refract_wide_mask_v(x) (x)
 #elif REFRACT_LANES == 4 || REFRACT_LANES == 8 || REFRACT_LANES == 16
 // REFRACT_PASTE(refract_real, 8) is refract_real8, and so on: the lane count names the vector
 // types.
@@ -67,6 +73,14 @@
 #define refract_convert_store_v(x) REFRACT_PASTE(refract_convert_store, REFRACT_LANES)(x)
 #define refract_convert_float_v(x) REFRACT_PASTE(convert_float, REFRACT_LANES)(x)
 #define refract_convert_uchar_v(x) REFRACT_PASTE(convert_uchar, REFRACT_LANES)(x)
+#define refract_as_real_v(x) REFRACT_PASTE(refract_as_real, REFRACT_LANES)(x)
+#define refract_convert_double_v(x) REFRACT_PASTE(convert_double, REFRACT_LANES)(x)
+// A comparison of double lanes (long lanes) as the lane set's mask.
+#ifdef REFRACT_COMPUTE_DOUBLE
+#define refract_wide_mask_v(x) (x)
+#else
+#define refract_wide_mask_v(x) REFRACT_PASTE(convert_int, REFRACT_LANES)(x)
+#endif
 #else
 #error "REFRACT_LANES must be 1, 4, 8 or 16"
 #endif

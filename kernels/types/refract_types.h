@@ -5,8 +5,16 @@
 //                           half-storage layout)
 //   REFRACT_COMPUTE_DOUBLE  arithmetic in double (the "mixed" and "double" tiers)
 //   REFRACT_FAST            native_sqrt (the "float-fast" tier, with finite and unsafe math)
-#if defined(REFRACT_STORAGE_DOUBLE) || defined(REFRACT_COMPUTE_DOUBLE)
+#if defined(REFRACT_STORAGE_DOUBLE) || defined(REFRACT_COMPUTE_DOUBLE) || defined(cl_khr_fp64)
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
+#endif
+// Float values' dot products are exact in double: where the rays are float (or half) and the
+// device has doubles, the side of the surface is decided from them (vec3.cl,
+// refract_dot3_positive), in every precision tier.
+#if !defined(REFRACT_STORAGE_DOUBLE) && (defined(REFRACT_COMPUTE_DOUBLE) || defined(cl_khr_fp64))
+#define REFRACT_SIDE_FROM_EXACT_PRODUCTS 1
+#else
+#define REFRACT_SIDE_FROM_EXACT_PRODUCTS 0
 #endif
 
 #ifdef REFRACT_COMPUTE_DOUBLE
@@ -23,6 +31,15 @@ typedef ulong8 refract_bits8;
 typedef ulong16 refract_bits16;
 #define REFRACT_REAL_EXPONENT_MASK 0x7ff0000000000000ul
 #define REFRACT_REAL_MAGNITUDE_MASK 0x7ffffffffffffffful
+// Exponent bits of 2^-1022, of 2^1022 and of 2^1023 (twice the bias), for refract_rescale_pow2.
+#define REFRACT_REAL_EPSILON DBL_EPSILON
+#define REFRACT_REAL_EXPONENT_ONE 0x0010000000000000ul
+#define REFRACT_REAL_EXPONENT_TOP 0x7fd0000000000000ul
+#define REFRACT_REAL_TWO_BIAS 0x7fe0000000000000ul
+#define refract_as_real1(x) as_double(x)
+#define refract_as_real4(x) as_double4(x)
+#define refract_as_real8(x) as_double8(x)
+#define refract_as_real16(x) as_double16(x)
 #define refract_as_bits1(x) as_ulong(x)
 #define refract_as_bits4(x) as_ulong4(x)
 #define refract_as_bits8(x) as_ulong8(x)
@@ -54,6 +71,14 @@ typedef uint8 refract_bits8;
 typedef uint16 refract_bits16;
 #define REFRACT_REAL_EXPONENT_MASK 0x7f800000u
 #define REFRACT_REAL_MAGNITUDE_MASK 0x7fffffffu
+#define REFRACT_REAL_EPSILON FLT_EPSILON
+#define REFRACT_REAL_EXPONENT_ONE 0x00800000u
+#define REFRACT_REAL_EXPONENT_TOP 0x7e800000u
+#define REFRACT_REAL_TWO_BIAS 0x7f000000u
+#define refract_as_real1(x) as_float(x)
+#define refract_as_real4(x) as_float4(x)
+#define refract_as_real8(x) as_float8(x)
+#define refract_as_real16(x) as_float16(x)
 #define refract_as_bits1(x) as_uint(x)
 #define refract_as_bits4(x) as_uint4(x)
 #define refract_as_bits8(x) as_uint8(x)

@@ -72,12 +72,123 @@ inline refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
   m = max(m, refract_as_bits_v(a.z) & magnitude);
   return (m >= (refract_bits_v)REFRACT_REAL_EXPONENT_MASK) | (m == (refract_bits_v)(0));
 }
-// Multiplies a by the power of two that brings its largest component into [1, 2). Exact, so
-// scale-free formulas give bit-identical results, and |a|^2 can neither overflow nor underflow.
+// Multiplies a by the power of two that brings its largest component into [1, 2) (into [1, 4)
+// for components of 2^126 and more in float, 2^1022 in double; a subnormal largest component is
+// scaled by the largest normal power of two). Exact, so scale-free formulas give bit-identical
+// results, and |a|^2 can neither overflow nor underflow. The power of two is built from the
+// exponent bits (integer operations): ilogb and ldexp on vectors cost more than the formula.
 inline refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a) {
-  refract_real_v m = fmax(fabs(a.x), fmax(fabs(a.y), fabs(a.z)));
-  // Keep zero vectors unchanged (they are rejected as invalid input elsewhere).
-  m = m > REFRACT_R(0) ? m : REFRACT_R(1);
-  return REFRACT_FN(refract_make_vec3)(ldexp(a.x, -ilogb(m)), ldexp(a.y, -ilogb(m)),
-                                       ldexp(a.z, -ilogb(m)));
+  const refract_bits_v exponent_mask = (refract_bits_v)REFRACT_REAL_EXPONENT_MASK;
+  refract_bits_v e = max(refract_as_bits_v(a.x) & exponent_mask,
+                         max(refract_as_bits_v(a.y) & exponent_mask,
+                             refract_as_bits_v(a.z) & exponent_mask));
+  // Biased exponent E of the largest component, clamped to [1, max - 1]; 2^(bias - E) has the
+  // biased exponent 2 bias - E, i.e. the bits (2 bias) << mantissa minus E's bits.
+  e = clamp(e, (refract_bits_v)REFRACT_REAL_EXPONENT_ONE, (refract_bits_v)REFRACT_REAL_EXPONENT_TOP);
+  refract_real_v s = refract_as_real_v((refract_bits_v)REFRACT_REAL_TWO_BIAS - e);
+  return REFRACT_FN(refract_scale3)(a, s);
+}
+// a x b, each component one product and one fma.
+inline refract_vec3_v REFRACT_FN(refract_cross3)(refract_vec3_v a, refract_vec3_v b) {
+  return REFRACT_FN(refract_make_vec3)(fma(a.y, b.z, -(a.z * b.y)), fma(a.z, b.x, -(a.x * b.z)),
+                                       fma(a.x, b.y, -(a.y * b.x)));
+}
+// p q - r s to within 2 u of itself, however much the two products cancel (Kahan's algorithm:
+// the rounding error of r s, recovered exactly by an fma, is added back).
+inline refract_real_v REFRACT_FN(refract_difference_of_products)(refract_real_v p, refract_real_v q,
+                                                                 refract_real_v r,
+                                                                 refract_real_v s) {
+  refract_real_v rs = r * s;
+  refract_real_v rs_error = fma(-r, s, rs);
+  return fma(p, q, -rs) + rs_error;
+}
+// a x b with every component accurate relative to itself: the cross product of nearly parallel
+// vectors (a ray near normal incidence) keeps its few significant bits, where the plain one
+// returns rounding noise of size u |a| |b|.
+inline refract_vec3_v REFRACT_FN(refract_cross3_accurate)(refract_vec3_v a, refract_vec3_v b) {
+  return REFRACT_FN(refract_make_vec3)(REFRACT_FN(refract_difference_of_products)(a.y, b.z, a.z, b.y),
+                                       REFRACT_FN(refract_difference_of_products)(a.z, b.x, a.x, b.z),
+                                       REFRACT_FN(refract_difference_of_products)(a.x, b.y, a.y, b.x));
+}
+
+// Whether a·b > 0 for the values as given, decided from the exact sign of the dot product (the
+// orientation rule of orientation.h: +0 and -0 enter). A rounded dot product of a near-grazing
+// ray gets the sign wrong (or 0) once |a·b| < ~u |a| |b| (docs/numerics.md, "Orientation").
+//  - Float values (every float-storage tier where the device has doubles): the three products
+//    are exact in double (24 + 24 bits), and with s + e = p1 + p2 exactly (Knuth's TwoSum) and
+//    t = fl(s + p3), the sign of fl(t + e) is that of p1 + p2 + p3: either s + p3 is exact
+//    (Sterbenz), or |t| >= |s|/2 outweighs |e| <= u|s| and the rounding of t.
+//  - Otherwise (double values, or no doubles on the device): the dot product in twice the
+//    working precision (Ogita, Rump and Oishi's Dot2: products split exactly by fma, sums by
+//    TwoSum) on exactly rescaled copies; its sign is exact unless |a·b| < ~2^-45 |a||b| in float
+//    (~2^-103 in double).
+// Under float-fast's licence to reassociate, the compiler may drop the error terms: then the
+// products and one sum in double decide it (exact unless |a·b| < 2^-52 |a||b|).
+inline refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a, refract_vec3_v b) {
+#if REFRACT_SIDE_FROM_EXACT_PRODUCTS
+  typedef refract_vector_v(double) wide_v;
+  wide_v p1 = refract_convert_double_v(a.x) * refract_convert_double_v(b.x);
+  wide_v p2 = refract_convert_double_v(a.y) * refract_convert_double_v(b.y);
+  wide_v p3 = refract_convert_double_v(a.z) * refract_convert_double_v(b.z);
+  wide_v s = p1 + p2;
+  wide_v z = s - p1;
+  wide_v e = (p1 - (s - z)) + (p2 - z);
+  wide_v t = s + p3;
+  return refract_wide_mask_v(t + e > 0);
+#else
+  refract_vec3_v as = REFRACT_FN(refract_rescale_pow2)(a), bs = REFRACT_FN(refract_rescale_pow2)(b);
+  refract_real_v p1 = as.x * bs.x, p2 = as.y * bs.y, p3 = as.z * bs.z;
+  refract_real_v e1 = fma(as.x, bs.x, -p1), e2 = fma(as.y, bs.y, -p2), e3 = fma(as.z, bs.z, -p3);
+  refract_real_v s = p1 + p2;
+  refract_real_v z = s - p1;
+  refract_real_v q1 = (p1 - (s - z)) + (p2 - z);
+  refract_real_v t = s + p3;
+  z = t - s;
+  refract_real_v q2 = (s - (t - z)) + (p3 - z);
+  return t + (((e1 + e2) + e3) + (q1 + q2)) > REFRACT_R(0);
+#endif
+}
+
+// The geometry of incidence for formulas that take I and N of any non-zero finite length (the
+// stable forms): I and N are rescaled by powers of two (exact) and normalised, and
+//   normal      N_hat
+//   cos1        c1 = cos(theta1) = -I_hat·N_hat
+//   tangential  the tangential part of I_hat, I_hat + c1 N_hat = N x (I x N)/(|I| |N|^2), of
+//               length sin(theta1)
+//   sin2        sin^2(theta1) = |tangential|^2
+// The tangential part comes from an accurate cross product of the inputs as given, never from
+// the cancelling I_hat + c1 N_hat: near normal incidence sin(theta1) keeps its relative accuracy,
+// which c1 (absolute error ~u) cannot give, and which a large index ratio (eta^2 sin^2 theta1)
+// amplifies (docs/numerics.md, "Large ratios").
+typedef struct {
+  refract_vec3_v normal, tangential;
+  refract_real_v cos1, sin2;
+} REFRACT_FN(refract_incidence);
+
+inline REFRACT_FN(refract_incidence)
+    REFRACT_FN(refract_incidence_of)(refract_vec3_v i, refract_vec3_v n) {
+  REFRACT_FN(refract_incidence) g;
+  refract_vec3_v is = REFRACT_FN(refract_rescale_pow2)(i), ns = REFRACT_FN(refract_rescale_pow2)(n);
+  refract_real_v length_i = REFRACT_SQRT(REFRACT_FN(refract_dot3)(is, is));
+  refract_real_v length_n = REFRACT_SQRT(REFRACT_FN(refract_dot3)(ns, ns));
+  // One division for both inverse lengths: 1/(|I||N|), then 1/|N| = |I|/(|I||N|).
+  refract_real_v inverse_in = REFRACT_DIV(REFRACT_R(1), length_i * length_n);
+  refract_real_v inverse_n = inverse_in * length_i;
+  g.normal = REFRACT_FN(refract_scale3)(ns, inverse_n);
+  g.cos1 = -REFRACT_FN(refract_dot3)(is, ns) * inverse_in;
+  refract_vec3_v i_cross_n = REFRACT_FN(refract_cross3_accurate)(is, ns);
+  g.tangential = REFRACT_FN(refract_scale3)(REFRACT_FN(refract_cross3)(ns, i_cross_n),
+                                            inverse_in * inverse_n);
+  g.sin2 = REFRACT_FN(refract_dot3)(g.tangential, g.tangential);
+  return g;
+}
+// What a stable form returns for equal indices: I itself where it is unit within rounding
+// (|I|^2 within 4 epsilon of 1), so that a ray crossing between equal indices passes bit for bit;
+// elsewhere I_hat = tangential - c1 N_hat.
+inline refract_vec3_v REFRACT_FN(refract_unchanged_direction)(refract_vec3_v i,
+                                                              REFRACT_FN(refract_incidence) g) {
+  refract_mask_v unit = fabs(REFRACT_FN(refract_dot3)(i, i) - REFRACT_R(1)) <=
+                        REFRACT_R(4) * REFRACT_REAL_EPSILON;
+  return REFRACT_FN(refract_select3)(REFRACT_FN(refract_fma3)(g.normal, -g.cos1, g.tangential), i,
+                                     unit);
 }

@@ -505,14 +505,12 @@ bool invalid_ray(const Rays<Real>& r, std::size_t k) {
   return !finite || i_zero || n_zero;
 }
 
+/// The exact sign of ray k's I·N (refract::dot_sign), the one the kernels decide its side from.
 template <class Real>
-long double dot_in(const Rays<Real>& r, std::size_t k) {
-  // Products of two floats are exact in long double; the sign of the sum is that of the kernel's
-  // dot product wherever that one is not itself at the mercy of rounding.
-  long double d = 0;
-  for (int c = 0; c < 3; ++c)
-    d += static_cast<long double>(r.incident[3 * k + c]) * r.normal[3 * k + c];
-  return d;
+int dot_sign_of(const Rays<Real>& r, std::size_t k) {
+  const double i[3] = {r.incident[3 * k], r.incident[3 * k + 1], r.incident[3 * k + 2]};
+  const double n[3] = {r.normal[3 * k], r.normal[3 * k + 1], r.normal[3 * k + 2]};
+  return dot_sign(i, n);
 }
 
 /// A kernel specialised for rays from one side has no code for the other (no TIR test, say):
@@ -525,18 +523,53 @@ void check_sides(Rays<Real>& rays, const scene::Scene& s, bool generated) {
   const bool entering = s.sides == Sides::entering;
   for (std::size_t k = 0; k < rays.count(); ++k) {
     if (invalid_ray(rays, k)) continue;  // status 2 whatever the side
-    const long double d = dot_in(rays, k);
-    if (leaving(d) != entering) continue;
-    if (generated && d != 0) {
+    const int sign = dot_sign_of(rays, k);
+    if ((sign > 0) != entering) continue;
+    if (generated && sign != 0) {
       for (int c = 0; c < 3; ++c) rays.incident[3 * k + c] = -rays.incident[3 * k + c];
       continue;
     }
-    throw UsageError("--incident/--normal: ray " + std::to_string(k) + " has I·N = " +
-                     sci(static_cast<double>(d)) + " but scene '" + s.source + "' has rays " +
+    throw UsageError("--incident/--normal: ray " + std::to_string(k) + " has I·N " +
+                     (sign > 0   ? "> 0"
+                      : sign < 0 ? "< 0"
+                                 : "= 0") +
+                     " but scene '" + s.source + "' has rays " +
                      (entering ? "entering only (I·N <= 0, outside -> inside)"
                                : "leaving only (I·N > 0, inside -> outside)") +
                      "; its kernel is specialised for that side");
   }
+}
+
+/// The textbook forms assume unit I and N, as Heckbert's note does (Whitted's textbook form unit
+/// N only): a ray with other lengths gets a finite T that is not its refraction. Says how many
+/// such rays there are (|v|^2 more than 32 u of the storage from 1, u = 2^-24 or 2^-53: a unit
+/// vector rounded to float or double is within 3 u).
+template <class Real>
+void warn_non_unit_textbook_inputs(const Rays<Real>& rays, const TraceArgs& args,
+                                   const Setup& setup) {
+  if (setup.form != Form::textbook || args.quiet) return;
+  const bool incident_too = setup.method != Method::whitted;
+  const double tolerance = 32 * std::numeric_limits<Real>::epsilon() / 2;
+  std::size_t count = 0, first = 0;
+  double worst = 0;
+  auto off = [&](const std::vector<Real>& v, std::size_t k) {
+    long double l2 = 0;
+    for (int c = 0; c < 3; ++c) l2 += static_cast<long double>(v[3 * k + c]) * v[3 * k + c];
+    return static_cast<double>(std::fabs(l2 - 1));
+  };
+  for (std::size_t k = 0; k < rays.count(); ++k) {
+    if (invalid_ray(rays, k)) continue;
+    const double e = std::max(off(rays.normal, k), incident_too ? off(rays.incident, k) : 0.0);
+    if (!(e > tolerance)) continue;
+    if (count++ == 0) first = k;
+    worst = std::max(worst, e);
+  }
+  if (count == 0) return;
+  std::cerr << "refract: warning: " << count << " of " << rays.count() << " rays have a non-unit "
+            << (incident_too ? "I or N" : "N") << " (first: ray " << first
+            << ", largest | |v|^2 - 1 | = " << sci(worst) << "); form 'textbook' assumes unit "
+            << (incident_too ? "I and N" : "N") << ", as Heckbert's note does, so their T is not "
+            << "their refraction: form 'stable' takes any non-zero length\n";
 }
 
 // ---- Effects ----
@@ -647,8 +680,12 @@ void reject_non_finite(const Results<Real>& r, const TraceArgs& args, const Setu
                       : " although their status is 0 (refracted) or 1 (total internal "
                         "reflection)") +
       "; first: ray " + std::to_string(first) + values + ". Method '" + args.method +
-      "' with form '" + args.form + "' cannot handle these inputs" +
-      (setup.form == Form::stable ? "" : " (try --form stable)") + "; nothing was written");
+      "' with form '" + args.form + "' " +
+      (setup.form == Form::stable
+           ? "promises finite outputs for every input it accepts: this is a defect of refract "
+             "(please report it with the inputs)"
+           : "cannot handle these inputs (try --form stable)") +
+      "; nothing was written");
 }
 
 // ---- Sanity figures ----
@@ -700,7 +737,7 @@ Sanity sanity_figures(const Rays<Real>& rays, const Results<Real>& r,
     if (!snell) continue;
     // N_o = the normal on I's side; eta = incident-side / transmitted-side index. I and N are
     // normalised: Snell's law relates directions, and Whitted's method accepts any |I|.
-    const bool entering = !leaving(dot(i, n));
+    const bool entering = dot_sign_of(rays, k) <= 0;
     const V n_o = normalize(entering ? n : -n);
     const L eta = r.wanted.eta ? L(eta_out[k])
                   : entering   ? L(indices->first) / L(indices->second)
@@ -985,6 +1022,7 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
   round_to_layout(rays, layout, setup.precision);
   check_sides(rays, s, args.has_generate);
   round_to_layout(rays, layout, setup.precision);  // a generated ray turned round
+  warn_non_unit_textbook_inputs(rays, args, setup);
 
   // What the scene's analysis says the rays must carry, checked before the device is opened; the
   // tracer takes this analysis instead of running it again.

@@ -6,6 +6,8 @@ file(GLOB REFRACT_KERNELS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kernels/*.cl
      ${PROJECT_SOURCE_DIR}/kernels/*.h ${PROJECT_SOURCE_DIR}/kernels/*/*.cl
      ${PROJECT_SOURCE_DIR}/kernels/*/*.h ${PROJECT_SOURCE_DIR}/include/refract/outputs.h
      ${PROJECT_SOURCE_DIR}/include/refract/orientation.h)
+# The top level's device header (refract_device.h) is generated from the same files.
+set(REFRACT_KERNELS ${REFRACT_KERNELS} PARENT_SCOPE)
 set(REFRACT_EMBEDDED ${PROJECT_BINARY_DIR}/generated/embedded_kernels.cpp)
 add_custom_command(
   OUTPUT ${REFRACT_EMBEDDED}

@@ -73,7 +73,8 @@ std::string KernelConfig::build_options() const {
   std::string o = "-cl-std=CL1.2";
   o += define("METHOD_NAME",
               "refract_" + std::string(to_string(method)) + "_" + std::string(to_string(form)));
-  o += flag("METHOD_WHITTED", method == Method::whitted);
+  // Whitted's method and every stable form take I and N of any non-zero length.
+  o += flag("ANY_LENGTH", method == Method::whitted || form == Form::stable);
   o += number("RAYS_PER_ITEM", rays_per_item);
   o += define("OUTPUT_MASK", std::to_string(outputs.mask()));
   o += flag("NO_TIR", !tir_handling);
