@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <functional>
 #include <limits>
@@ -11,6 +12,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "refract/exact.hpp"
 #include "refract/real_math.hpp"
 
 namespace refract::hard_cases {
@@ -621,12 +623,353 @@ void make_invalid(Maker& m) {
   }
 }
 
+// ---------------------------------------------------------------- rotated normals (issue 12)
+
+/// A stored unit vector off every axis: each component at least 1/8 in magnitude, so that all
+/// three products of a dot product matter and none is exact by accident.
+Vec3<double> rotated_unit(Rng& rng, const Traits& t) {
+  for (;;) {
+    const Vec3<double> n = store(t, random_unit(rng));
+    if (std::min({std::fabs(n.x), std::fabs(n.y), std::fabs(n.z)}) >= 0.125) return n;
+  }
+}
+
+/// The same random permutation of the axes and the same random sign flips applied to I and N:
+/// every product I_j N_j, hence I·N, is unchanged, and the special directions of a construction
+/// are spread over the 48 symmetries of the cube.
+Pair shuffle_axes(Rng& rng, const Pair& p) {
+  const int perm = static_cast<int>(rng.below(6));
+  const Vec3<double> s{rng.sign(), rng.sign(), rng.sign()};
+  const auto flip = [&s](const Vec3<double>& v) {
+    return Vec3<double>{s.x * v.x, s.y * v.y, s.z * v.z};
+  };
+  return {permute(flip(p.incident), perm), permute(flip(p.normal), perm)};
+}
+
+/// The deepest grazing level 2^-k of "grazing-rotated": about u^2 (k = 50 in float, 110 in
+/// double), far below what a storage-type dot product can resolve.
+int deepest_grazing_exponent(const Traits& t) {
+  return t.storage == Storage::float32 ? 50 : 110;
+}
+
+/// Exponent k of ray `k_ray` of `rays`: evenly from 4 (cos(theta1) ~ 2^-4) to the deepest level.
+int grazing_exponent(const Traits& t, std::size_t k_ray, std::size_t rays) {
+  const int deepest = deepest_grazing_exponent(t);
+  const double frac = rays > 1 ? static_cast<double>(k_ray) / static_cast<double>(rays - 1) : 1.0;
+  return 4 + static_cast<int>(std::lround(frac * (deepest - 4)));
+}
+
+/// Random off-axis N, I at the intended cos(theta1) in [2^-e, 2^(1-e)), then both rounded to the
+/// storage type: below about u the rounding of I decides the exact I·N of the stored pair, whose
+/// sign a storage-type dot product gets wrong for a good share of the rays.
+Pair rounded_grazing(Rng& rng, const Traits& t, int e, bool leaving) {
+  const Vec3<double> n = rotated_unit(rng, t);
+  const V nq = math::normalize(widen(n));
+  const Q c1 = std::ldexp(1.0 + rng.uniform(), -e);
+  return {store(t, at_cosine(nq, random_tangent(rng, nq), c1, leaving)), n};
+}
+
+/// Exact grazing level on an off-axis normal: N = (a, b, c), I = (2^i c, y, -2^i a), so that
+/// I·N = 2^i ca + yb - 2^i ac = yb EXACTLY in the reals, with y = +-[2^-e, 2^(1-e)) (the sign
+/// picks the side). (a, c) lie on the circle of radius sqrt(1 - y^2)/2^i, so |I| = |N| = 1 within
+/// rounding, and N is on the cone at 30 deg (i = 1) or 14.5 deg (i = 2) about an axis, with
+/// |a|, |c| >= 1/8. The storage-type dot product is NOT exact: summed in an order that adds yb to
+/// one of the two cancelling products first, or with fma, the rounding of 2^i ca (~u) swamps yb.
+Pair cone_grazing(Rng& rng, const Traits& t, int e, bool leaving) {
+  const int i = 1 + static_cast<int>(rng.below(2));
+  const double y = (leaving ? 1.0 : -1.0) * store(t, std::ldexp(1.0 + rng.uniform(), -e));
+  const Q radius = math::ldexp(math::sqrt(Q(1) - Q(y) * Q(y)), -i);
+  for (;;) {
+    const Q px = rng.uniform(-1, 1), pz = rng.uniform(-1, 1);
+    const Q len = math::sqrt(px * px + pz * pz);
+    if (len > 1 || len < Q(0.1)) continue;
+    const double a = store(t, radius * px / len), c = store(t, radius * pz / len);
+    if (std::min(std::fabs(a), std::fabs(c)) < 0.125) continue;  // off-axis, as everywhere here
+    const double b = store(t, math::sqrt(Q(1) - Q(a) * Q(a) - Q(c) * Q(c)));
+    const Pair p = shuffle_axes(rng, {{std::ldexp(c, i), y, -std::ldexp(a, i)}, {a, b, c}});
+    if (exact::dot_sign(p.incident, p.normal) != (leaving ? 1 : -1))
+      throw std::logic_error("hard_cases: cone construction produced the wrong side");
+    return p;
+  }
+}
+
+/// I·N = 0 exactly on an off-axis normal, with no component of I zero: N = ((1 + d)/2,
+/// (1 - d)/2, c) rounded, I = (-c, c, a - b) (a - b exact by Sterbenz's lemma), so that
+/// I·N = c(b - a) + c(a - b) = 0 while the rounded products of a storage-type dot product leave
+/// a residue of either sign. |I|^2 = 2 - (a + b)^2 = 1 within rounding.
+Pair zero_dot_rotated(Rng& rng, const Traits& t) {
+  const double d = rng.sign() * rng.uniform(1.0 / 64, 1.0 / 3);
+  const double a = store(t, (Q(1) + Q(d)) / 2), b = store(t, (Q(1) - Q(d)) / 2);
+  const double c = store(t, math::sqrt(Q(1) - Q(a) * Q(a) - Q(b) * Q(b)));
+  Pair p{{-c, c, a - b}, {a, b, c}};
+  if (rng.coin()) p.incident = -p.incident;
+  p = shuffle_axes(rng, p);
+  if (exact::dot_sign(p.incident, p.normal) != 0)
+    throw std::logic_error("hard_cases: zero-dot construction produced I·N != 0");
+  return p;
+}
+
+void make_grazing_rotated(Maker& m) {
+  const Traits& t = m.t;
+  m.family.description =
+      "Grazing incidence on off-axis normals (no component of N below 1/8; the dot product is "
+      "NOT exact in the storage type): cos(theta1) ~ 2^-k, k = 4 .. 50 (float) or 110 (double), "
+      "on both sides: intended then rounded (the exact sign is the rounded pair's), exactly "
+      "reached on normals about the axes' 30 and 14.5 deg cones, and I·N = 0 exactly with every "
+      "component non-zero; eta pairs 1/1.5, 1.5/1, 1/1, and an equal-indices batch (1.5/1.5) "
+      "opening with I = (1, -0, 0), N = (0, 0, 1). The float 1/1.5 rounded batch opens with "
+      "issue 12's ray (exact I·N = +2.45e-9, leaving, TIR).";
+  for (const EtaPair& e : {EtaPair{"1", "1.5"}, {"1.5", "1"}, {"1", "1"}}) {
+    const std::string pl = pair_label(e.eta1, e.eta2);
+    const bool literal = t.storage == Storage::float32 && std::string(e.eta2) == "1.5";
+    m.batch("c1 ~ 2^-k intended, random off-axis normals, rounded " + pl, value(e.eta1),
+            value(e.eta2), [&t, literal, rays = m.rays](Rng& rng, std::size_t k, double, double) {
+              if (literal && k == 0)  // issue 12: float sees I·N = 0 and refracts it as entering
+                return Pair{{-0x1.ee5e82p-2, 0x1.b210bap-2, 0x1.885a48p-1},
+                            {0x1.c04954p-1, 0x1.01751ep-2, 0x1.a66e96p-2}};
+              return rounded_grazing(rng, t, grazing_exponent(t, k, rays), k % 2 == 1);
+            });
+    m.batch("c1 = 2^-k exactly, normals on cones about the axes " + pl, value(e.eta1),
+            value(e.eta2), [&t, rays = m.rays](Rng& rng, std::size_t k, double, double) {
+              return cone_grazing(rng, t, grazing_exponent(t, k, rays), k % 2 == 1);
+            });
+    m.batch("c1 = 0 exactly, off-axis normals " + pl, value(e.eta1), value(e.eta2),
+            [&t](Rng& rng, std::size_t, double, double) { return zero_dot_rotated(rng, t); });
+  }
+  m.batch("equal indices " + pair_label("1.5", "1.5"), 1.5, 1.5,
+          [&t, rays = m.rays](Rng& rng, std::size_t k, double, double) {
+            // Issue 12: Whitted's stable form reported TIR here (radicand > 0 test, no T = I).
+            if (k == 0) return Pair{{1.0, -0.0, 0.0}, {0.0, 0.0, 1.0}};
+            const int level = grazing_exponent(t, k, rays);
+            switch (k % 3) {
+              case 0:
+                return zero_dot_rotated(rng, t);
+              case 1:
+                return rounded_grazing(rng, t, level, (k / 3) % 2 == 1);
+              default:
+                return cone_grazing(rng, t, level, (k / 3) % 2 == 1);
+            }
+          });
+}
+
+/// I from the side whose eta = eta_i/eta_t > 1 with cos^2(theta2) = cos2 EXACTLY up to a few u
+/// even for eta = 2^20: N is a (signed, permuted) axis, so |I x N|^2 = I_x^2 + I_y^2 is carried by
+/// the two small components of I, whose rounding is relative. (About a random normal, rounding I
+/// moves cos^2(theta2) by ~2 eta u: 1/8 at eta = 2^20 in float.)
+Pair axis_critical(Rng& rng, const Traits& t, Q eta, Q cos2, bool leaving) {
+  const Q s = math::sqrt((Q(1) - cos2) / (eta * eta));
+  const V dir = random_tangent(rng, V{0, 0, 1});
+  const double x = store(t, s * dir.x), y = store(t, s * dir.y);
+  const double z = store(t, math::sqrt(Q(1) - Q(x) * Q(x) - Q(y) * Q(y)));
+  return shuffle_axes(rng, {{x, y, leaving ? z : -z}, {0.0, 0.0, 1.0}});
+}
+
+void make_large_ratio(Maker& m) {
+  const Traits& t = m.t;
+  m.family.description =
+      "Relative index 4, 10, 16, 256, 1000, 1e4, 2^16, 2^20 and the inverses (1 -> R and R -> 1): "
+      "from the dense side theta2 over (0, 90 deg) (sin or cos of theta2 uniform), i.e. near "
+      "normal "
+      "incidence (sin(theta1) = sin(theta2)/eta); near the critical angle on both sides (|cos^2 "
+      "theta2| >= 128 u, half "
+      "on axis normals where the target survives rounding, and every 4th ray inside the 64 u "
+      "band); from the rare side the general mixture; at eta = 10, cos^2 theta2 = 150 .. 600 u. "
+      "The float 1 -> 1000 dense batch opens with issue 12's ray (theta2 = 45 deg).";
+  for (const char* ratio : {"4", "10", "16", "256", "1000", "1e4", "65536", "1048576"}) {
+    for (const bool dense_first : {false, true}) {
+      const char* e1 = dense_first ? ratio : "1";
+      const char* e2 = dense_first ? "1" : ratio;
+      const std::string pl = pair_label(e1, e2);
+      // The dense side is medium 1 (entering, I·N < 0) for R -> 1 and medium 2 otherwise.
+      const bool dense_leaving = !dense_first;
+      const bool literal =
+          t.storage == Storage::float32 && !dense_first && std::string(ratio) == "1000";
+      m.batch("dense side, theta2 over (0, 90 deg) " + pl, value(e1), value(e2),
+              [&t, dense_leaving, literal](Rng& rng, std::size_t k, double eta1, double eta2) {
+                if (literal && k == 0)  // issue 12: Heckbert stable float was 2.6e6 u off
+                  return Pair{{0x1.ea898ep-1, -0x1.24133cp-2, -0x1.b943d8p-6},
+                              {0x1.ea8906p-1, -0x1.2427f6p-2, -0x1.adc0acp-6}};
+                const Q eta = dense_leaving ? Q(eta2) / Q(eta1) : Q(eta1) / Q(eta2);
+                // Alternately sin(theta2) and cos(theta2) uniform: theta2 spread over the
+                // whole quadrant without a libm sine.
+                const Q w = rng.uniform(1e-6, 1.0 - 1e-6);
+                const Q sin_t = k % 2 ? w : math::sqrt(Q(1) - w * w);
+                return with_random_normal(rng, t, [&](Rng& g, const V& n) {
+                  return at_sine(n, random_tangent(g, n), sin_t / eta, dense_leaving);
+                });
+              });
+      m.batch("dense side near the critical angle " + pl, value(e1), value(e2),
+              [&t, dense_leaving](Rng& rng, std::size_t k, double eta1, double eta2) {
+                const Q eta = dense_leaving ? Q(eta2) / Q(eta1) : Q(eta1) / Q(eta2);
+                const double sign = (k / 4) % 2 ? -1.0 : 1.0;
+                switch (k % 4) {
+                  case 3:  // inside the 64 u band, where either status is accepted
+                    return axis_critical(rng, t, eta, sign * rng.log_uniform(2 * t.u, 32 * t.u),
+                                         dense_leaving);
+                  case 1:
+                    return axis_critical(rng, t, eta, sign * rng.log_uniform(128 * t.u, 1e-2),
+                                         dense_leaving);
+                  default: {
+                    const double cos2 = sign * rng.log_uniform(128 * t.u, 1e-2);
+                    return with_random_normal(rng, t, [&](Rng& g, const V& n) {
+                      return near_critical(g, n, eta, cos2, dense_leaving);
+                    });
+                  }
+                }
+              });
+      m.batch("rare side " + pl, value(e1), value(e2),
+              [&t, dense_leaving](Rng& rng, std::size_t k, double eta1, double eta2) {
+                return mixed_ray(rng, t, k, eta1, eta2,
+                                 dense_leaving ? Sides::entering : Sides::leaving);
+              });
+      if (std::string(ratio) == "10") {
+        // Issue 12: a ray with exact cos^2 theta2 = +186 u was reported as TIR by every float
+        // stable form (c1^2 carries an absolute error ~u, amplified by eta^2 = 100).
+        m.batch("dense side, cos^2 theta2 = 150 .. 600 u " + pl, value(e1), value(e2),
+                [&t, dense_leaving](Rng& rng, std::size_t, double eta1, double eta2) {
+                  const Q eta = dense_leaving ? Q(eta2) / Q(eta1) : Q(eta1) / Q(eta2);
+                  const double cos2 = rng.log_uniform(150 * t.u, 600 * t.u);
+                  return with_random_normal(rng, t, [&](Rng& g, const V& n) {
+                    return near_critical(g, n, eta, cos2, dense_leaving);
+                  });
+                });
+      }
+    }
+  }
+}
+
+std::string hex_pair_label(double eta1, double eta2) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "(%a->%a)", eta1, eta2);
+  return buf;
+}
+
+void make_subnormal_index(Maker& m) {
+  const Traits& t = m.t;
+  m.family.description =
+      "Indices subnormal in the storage type (both, or one of them with a normal partner), "
+      "ratios 1/3 .. 2^20 inside the accepted [2^-20, 2^20], and indices at the largest finite "
+      "value of the storage type with ratios near 1; the general mixture of rays on both sides.";
+  const bool f = t.storage == Storage::float32;
+  const double max =
+      f ? double(std::numeric_limits<float>::max()) : std::numeric_limits<double>::max();
+  const double below_max = f ? 0x1.fffffcp127 : 0x1.ffffffffffffep1023;
+  const std::array<std::pair<double, double>, 10> pairs{{
+      {f ? 0x1p-149 : 0x1p-1074, f ? 0x1.8p-148 : 0x1.8p-1073},  // issue 12's float pair
+      {f ? 0x1.8p-148 : 0x1.8p-1073, f ? 0x1p-149 : 0x1p-1074},
+      {f ? 0x1.4p-135 : 0x1.4p-1060, f ? 0x1.4p-135 : 0x1.4p-1060},
+      {f ? 0x1p-126 : 0x1p-1022, f ? 0x1p-140 : 0x1p-1036},  // normal / subnormal, 2^14
+      {f ? 0x1p-140 : 0x1p-1036, f ? 0x1p-126 : 0x1p-1022},
+      {f ? 0x1p-129 : 0x1p-1054, f ? 0x1.8p-149 : 0x1.8p-1074},  // ratio 2^20 / 1.5
+      {max, max},
+      {max, 0.75 * max},
+      {0.75 * max, max},
+      {below_max, max},
+  }};
+  for (const auto& [eta1, eta2] : pairs) {
+    m.batch(hex_pair_label(eta1, eta2), eta1, eta2,
+            [&t](Rng& rng, std::size_t k, double e1, double e2) {
+              return mixed_ray(rng, t, k, e1, e2, Sides::both);
+            });
+  }
+}
+
+/// Random off-axis unit N and I over the chosen hemisphere, I then scaled by 2^e and rounded
+/// (subnormal components lose bits); redrawn until the STORED pair keeps |cos(theta1)| >=
+/// 2^12 u, so that coarse subnormal components cannot make a grazing ray by accident.
+Pair scaled_incident(Rng& rng, const Traits& t, int e, bool leaving) {
+  for (;;) {
+    const Vec3<double> n = rotated_unit(rng, t);
+    const V nq = math::normalize(widen(n));
+    const Vec3<double> i = store(t, hemisphere(rng, nq, leaving, t.min_c1) * math::ldexp(Q(1), e));
+    if (math::is_zero(i)) continue;
+    const V iq = widen(i);
+    const Q c1 = dot(iq, nq) / math::sqrt(dot(iq, iq));
+    if (math::fabs(c1) >= Q(t.min_c1) && (c1 > 0) == leaving) return {i, n};
+  }
+}
+
+void make_scaled_incident(Maker& m) {
+  const Traits& t = m.t;
+  m.family.unit_incident = false;
+  const bool f = t.storage == Storage::float32;
+  m.family.description =
+      "Incident vectors of subnormal length (2^-147 .. 2^-127 in float, 2^-1072 .. 2^-1023 in "
+      "double: I·N and |I|^2 underflow) and of huge length (2^100 .. 2^126 in float, 2^990 .. "
+      "2^1022 in double: |I|^2 overflows), unit off-axis N, both sides, for every method; the "
+      "float 1/1.5 subnormal batch opens with issue 12's I = (-0x1p-147, -0x1.8p-148, "
+      "0x1.ep-146).";
+  const int tiny_lo = f ? -147 : -1072, tiny_hi = f ? -127 : -1023;
+  const int huge_lo = f ? 100 : 990, huge_hi = f ? 126 : 1022;
+  for (const EtaPair& e : {EtaPair{"1", "1.5"}, {"1.5", "1"}}) {
+    const std::string pl = pair_label(e.eta1, e.eta2);
+    const bool literal = f && std::string(e.eta2) == "1.5";
+    m.batch("|I| subnormal " + pl, value(e.eta1), value(e.eta2),
+            [&t, literal, tiny_lo, tiny_hi](Rng& rng, std::size_t k, double, double) {
+              if (literal && k == 0) {
+                // Issue 12: Whitted's side test on the unscaled I underflowed to I·N = 0.
+                const Vec3<double> i{-0x1p-147, -0x1.8p-148, 0x1.ep-146};
+                for (;;) {
+                  const Vec3<double> n = rotated_unit(rng, t);
+                  const V iq = widen(i), nq = math::normalize(widen(n));
+                  if (math::fabs(dot(iq, nq)) / math::sqrt(dot(iq, iq)) >= Q(t.min_c1))
+                    return Pair{i, n};
+                }
+              }
+              const int ex =
+                  tiny_lo +
+                  static_cast<int>(rng.below(static_cast<std::uint64_t>(tiny_hi - tiny_lo + 1)));
+              return scaled_incident(rng, t, ex, k % 2 == 1);
+            });
+    m.batch("|I| huge " + pl, value(e.eta1), value(e.eta2),
+            [&t, huge_lo, huge_hi](Rng& rng, std::size_t k, double, double) {
+              const int ex =
+                  huge_lo +
+                  static_cast<int>(rng.below(static_cast<std::uint64_t>(huge_hi - huge_lo + 1)));
+              return scaled_incident(rng, t, ex, k % 2 == 1);
+            });
+  }
+}
+
+void make_non_unit_both(Maker& m) {
+  const Traits& t = m.t;
+  m.family.unit_incident = false;
+  m.family.unit_normal = false;
+  m.family.description =
+      "I and N both of non-unit length, drawn independently: near 1 (1 +- 100 .. 500 u), "
+      "moderate (0.25 .. 4, log-uniform) and far (2^-40 .. 2^-39 or 2^40 .. 2^41, so |I|^2 |N|^2 "
+      "overflows float); random directions, both sides, |cos(theta1)| >= 2^12 u.";
+  using Length = double (*)(Rng&, const Traits&);
+  const std::array<std::pair<const char*, Length>, 3> kinds{{
+      {"|I|, |N| = 1 +- 100..500 u ",
+       [](Rng& rng, const Traits& tr) {
+         return 1 + rng.sign() * tr.u * static_cast<double>(100 + rng.below(401));
+       }},
+      {"|I|, |N| in 0.25..4 ", [](Rng& rng, const Traits&) { return rng.log_uniform(0.25, 4); }},
+      {"|I|, |N| ~ 2^-40 or 2^40 ",
+       [](Rng& rng, const Traits&) {
+         return std::ldexp(1 + rng.uniform(), rng.coin() ? 40 : -40);
+       }},
+  }};
+  for (const EtaPair& e : {EtaPair{"1", "1.5"}, {"1.5", "1"}}) {
+    for (const auto& [label, length] : kinds) {
+      m.batch(label + pair_label(e.eta1, e.eta2), value(e.eta1), value(e.eta2),
+              [&t, length](Rng& rng, std::size_t k, double, double) {
+                const V n = random_unit(rng);
+                const V i = hemisphere(rng, n, k % 2 == 1, t.min_c1);
+                const Q len_i = length(rng, t), len_n = length(rng, t);
+                return Pair{store(t, i * len_i), store(t, n * len_n)};
+              });
+    }
+  }
+}
+
 using MakeFn = void (*)(Maker&);
 struct Entry {
   const char* name;
   MakeFn make;
 };
-constexpr std::array<Entry, 11> kFamilies{{{"normal", make_normal},
+constexpr std::array<Entry, 16> kFamilies{{{"normal", make_normal},
                                            {"grazing", make_grazing},
                                            {"critical", make_critical},
                                            {"eta-near-1", make_eta_near_1},
@@ -636,7 +979,12 @@ constexpr std::array<Entry, 11> kFamilies{{{"normal", make_normal},
                                            {"non-unit", make_non_unit},
                                            {"leaving", make_leaving},
                                            {"subnormal", make_subnormal},
-                                           {"invalid", make_invalid}}};
+                                           {"invalid", make_invalid},
+                                           {"grazing-rotated", make_grazing_rotated},
+                                           {"large-ratio", make_large_ratio},
+                                           {"subnormal-index", make_subnormal_index},
+                                           {"scaled-incident", make_scaled_incident},
+                                           {"non-unit-both", make_non_unit_both}}};
 
 std::uint64_t family_seed(std::uint64_t seed, std::string_view name) {
   return splitmix64(seed ^ fnv1a(name));

@@ -120,6 +120,10 @@ TEST(ExactRefract, AgreesWithSnellOnEveryHardFamily) {
             continue;
           }
           if (std::fabs(ex.cos2_theta_t) < 1e-25) continue;
+          // Snell's reference orients with the dot product of the NORMALISED vectors in 113
+          // bits; on "grazing-rotated"'s off-axis normals (no product exact, I·N = 0 or
+          // ~2^-110) that rounding decides the side, so only the exact reference can.
+          if (f.name == "grazing-rotated" && ex.cos_theta_i < Q(1e-30)) continue;
           ASSERT_EQ(ex.status, sn.status) << b.label << " ray " << r;
           EXPECT_LE(angle_between(ex.reflected, sn.reflected), Q(1e-30)) << b.label;
           if (ex.status != Status::refracted) continue;

@@ -86,8 +86,10 @@ bool dot_exact_in_storage(const Vec3<double>& i, const Vec3<double>& n, long dou
 
 TEST(HardCases, NamesAndOrder) {
   const std::vector<std::string> expected = {
-      "normal",       "grazing",  "critical", "eta-near-1", "thin-air", "extreme-ratio",
-      "absurd-ratio", "non-unit", "leaving",  "subnormal",  "invalid"};
+      "normal",      "grazing",         "critical",        "eta-near-1",
+      "thin-air",    "extreme-ratio",   "absurd-ratio",    "non-unit",
+      "leaving",     "subnormal",       "invalid",         "grazing-rotated",
+      "large-ratio", "subnormal-index", "scaled-incident", "non-unit-both"};
   EXPECT_EQ(hc::family_names(), expected);
   for (const Storage s : kStorages) {
     const auto& all = families(s);
@@ -179,7 +181,9 @@ TEST(HardCases, UnitVectorsWhereClaimed) {
         for (std::size_t r = 0; r < b.incident.size(); ++r) {
           const Vec3<double>&i = b.incident[r], &n = b.normal[r];
           if (!finite(i) || !finite(n) || len(i) == 0 || len(n) == 0) continue;  // "invalid"
-          EXPECT_LE(std::fabs(len(n) - 1), 4 * u) << b.label << " ray " << r;
+          if (f.unit_normal) {
+            EXPECT_LE(std::fabs(len(n) - 1), 4 * u) << b.label << " ray " << r;
+          }
           if (f.unit_incident) {
             EXPECT_LE(std::fabs(len(i) - 1), 4 * u) << b.label << " ray " << r;
           }
@@ -478,6 +482,324 @@ TEST(HardCases, StandardWorkload) {
     EXPECT_LT(len(mean_n), 0.1) << "normals should be spread over the sphere";
     const hc::Family again = hc::standard_workload(1000, 5, s);
     EXPECT_TRUE(same_bits(again.batches[0].incident[999], b.incident[999]));
+  }
+}
+
+// ---- The families added for issue 12 ----
+
+double min_normal(Storage s) {
+  return s == Storage::float32 ? double(std::numeric_limits<float>::min())
+                               : std::numeric_limits<double>::min();
+}
+
+bool contains(const std::string& label, const char* what) {
+  return label.find(what) != std::string::npos;
+}
+
+/// Whether the storage type's I·N, in the written order (x, y, z) without or with fma, has a
+/// sign other than the exact one (0 counts as a sign).
+template <class S>
+bool storage_sign_wrong(const Vec3<double>& i, const Vec3<double>& n, int exact_sign) {
+  const S plain = (S(i.x) * S(n.x) + S(i.y) * S(n.y)) + S(i.z) * S(n.z);
+  const S fused = std::fma(S(i.z), S(n.z), std::fma(S(i.y), S(n.y), S(i.x) * S(n.x)));
+  const auto sign = [](S v) { return (v > 0) - (v < 0); };
+  return sign(plain) != exact_sign || sign(fused) != exact_sign;
+}
+
+bool storage_sign_wrong(Storage s, const Vec3<double>& i, const Vec3<double>& n, int exact_sign) {
+  return s == Storage::float32 ? storage_sign_wrong<float>(i, n, exact_sign)
+                               : storage_sign_wrong<double>(i, n, exact_sign);
+}
+
+double min_component(const Vec3<double>& v) {
+  return std::min({std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
+}
+
+TEST(HardCases, GrazingRotatedReachesEveryLevelOnBothSides) {
+  for (const Storage s : kStorages) {
+    const double u = hc::unit_roundoff(s);
+    const int deepest = s == Storage::float32 ? 50 : 110;
+    const hc::Family& f = family(families(s), "grazing-rotated");
+    EXPECT_TRUE(f.unit_incident && f.unit_normal);
+    ASSERT_EQ(f.batches.size(), 10u);
+    std::set<int> cone_binades;
+    double cone_min = 1, cone_max = 0, rounded_min = 1;
+    int cone_sides[2] = {0, 0}, rounded_sides_below_u[2] = {0, 0}, zero_rays = 0;
+    int storage_wrong = 0, zero_seen_nonzero = 0, equal_batches = 0;
+    for (const hc::Batch& b : f.batches) {
+      const bool cone = contains(b.label, "exactly, normals on cones");
+      const bool zero = contains(b.label, "c1 = 0 exactly");
+      const bool rounded = contains(b.label, "intended");
+      const bool equal = contains(b.label, "equal indices");
+      equal_batches += equal;
+      EXPECT_TRUE(cone || zero || rounded || equal) << b.label;
+      const auto ex = exact::refract_all(b.incident, b.normal, b.eta1, b.eta2);
+      for (std::size_t r = 0; r < b.incident.size(); ++r) {
+        const Vec3<double>&i = b.incident[r], &n = b.normal[r];
+        if (equal && r == 0) continue;  // the axis-aligned literal, checked below
+        EXPECT_GE(min_component(n), 0.124) << b.label << " ray " << r << ": N near an axis";
+        EXPECT_LE(double(ex[r].cos_theta_i), 0.126) << b.label << " ray " << r;
+        const int sign = exact::dot_sign(i, n);
+        const double c1 = double(ex[r].cos_theta_i);
+        storage_wrong += storage_sign_wrong(s, i, n, sign);
+        if (cone) {
+          ASSERT_NE(sign, 0) << b.label;
+          ++cone_sides[sign > 0];
+          cone_min = std::min(cone_min, c1);
+          cone_max = std::max(cone_max, c1);
+          int e = 0;
+          std::frexp(c1, &e);
+          cone_binades.insert(e);
+        }
+        if (zero) {
+          EXPECT_EQ(sign, 0) << b.label << " ray " << r;
+          EXPECT_GT(min_component(i), 0) << b.label << " ray " << r << ": a zero component in I";
+          ++zero_rays;
+          zero_seen_nonzero += storage_sign_wrong(s, i, n, 0);
+        }
+        if (rounded) {
+          rounded_min = std::min(rounded_min, c1);
+          if (c1 < u && sign != 0) ++rounded_sides_below_u[sign > 0];
+        }
+      }
+    }
+    EXPECT_EQ(equal_batches, 1) << name(s);
+    // Exact levels 2^-k on the cones: k = 4 .. deepest, a binade (almost) each, both sides.
+    EXPECT_LE(cone_min, std::ldexp(1.0, 1 - deepest)) << name(s);
+    EXPECT_GE(cone_max, 0x1p-5) << name(s);
+    EXPECT_GE(cone_binades.size(), 40u) << name(s);
+    EXPECT_GE(cone_sides[0], 50) << name(s);
+    EXPECT_GE(cone_sides[1], 50) << name(s);
+    // Rounded rays: below u the exact side of the stored pair falls either way.
+    EXPECT_LT(rounded_min, u / 8) << name(s);
+    EXPECT_GE(rounded_sides_below_u[0], 10) << name(s);
+    EXPECT_GE(rounded_sides_below_u[1], 10) << name(s);
+    // The point of the family: storage-type dot products get the side wrong, zero included.
+    EXPECT_GE(zero_rays, 3 * int(kRays)) << name(s);
+    EXPECT_GE(zero_seen_nonzero, zero_rays / 2) << name(s);
+    EXPECT_GE(storage_wrong, 150) << name(s);
+  }
+}
+
+TEST(HardCases, GrazingRotatedHoldsTheIssuesRays) {
+  for (const Storage s : kStorages) {
+    const hc::Family& f = family(families(s), "grazing-rotated");
+    bool whitted = false, float_ray = false;
+    for (const hc::Batch& b : f.batches) {
+      const Vec3<double>&i = b.incident[0], &n = b.normal[0];
+      if (contains(b.label, "equal indices")) {
+        EXPECT_EQ(b.eta1, 1.5);
+        EXPECT_EQ(b.eta2, 1.5);
+        whitted = i == Vec3<double>{1, 0, 0} && std::signbit(i.y) && n == Vec3<double>{0, 0, 1};
+        EXPECT_EQ(exact::refract(i, n, b.eta1, b.eta2).status, Status::refracted);
+      }
+      if (i == Vec3<double>{-0x1.ee5e82p-2, 0x1.b210bap-2, 0x1.885a48p-1} &&
+          n == Vec3<double>{0x1.c04954p-1, 0x1.01751ep-2, 0x1.a66e96p-2}) {
+        float_ray = true;
+        EXPECT_EQ(b.eta1, 1.0);
+        EXPECT_EQ(b.eta2, 1.5);
+        const exact::Refraction ex = exact::refract(i, n, b.eta1, b.eta2);
+        EXPECT_TRUE(ex.leaving);
+        EXPECT_EQ(ex.status, Status::total_internal_reflection);
+        EXPECT_NEAR(double(ex.cos_theta_i), 2.45e-9, 0.01e-9);
+        EXPECT_TRUE(storage_sign_wrong<float>(i, n, 1));  // float's dot gives 0
+      }
+    }
+    EXPECT_TRUE(whitted) << name(s);
+    EXPECT_EQ(float_ray, s == Storage::float32) << name(s);
+  }
+}
+
+TEST(HardCases, LargeRatioCoversEveryRatioBothSidesAndTheCriticalAngle) {
+  const std::set<double> ratios = {4, 10, 16, 256, 1000, 1e4, 0x1p16, 0x1p20};
+  for (const Storage s : kStorages) {
+    const double u = hc::unit_roundoff(s), band = 64 * u;
+    const hc::Family& f = family(families(s), "large-ratio");
+    std::set<std::pair<double, bool>> seen;  // (ratio, dense medium is medium 1)
+    bool literal = false;
+    int cos2_few_hundred_u = 0, cos2_batches = 0;
+    for (const hc::Batch& b : f.batches) {
+      const double ratio = std::max(b.eta1, b.eta2) / std::min(b.eta1, b.eta2);
+      EXPECT_EQ(std::min(b.eta1, b.eta2), 1.0) << b.label;
+      EXPECT_EQ(ratios.count(ratio), 1u) << b.label;
+      seen.insert({ratio, b.eta1 > b.eta2});
+      const bool dense = contains(b.label, "dense side");
+      const auto ex = exact::refract_all(b.incident, b.normal, b.eta1, b.eta2);
+      int positive = 0, negative = 0, in_band = 0, theta_small = 0, theta_large = 0;
+      for (std::size_t r = 0; r < ex.size(); ++r) {
+        // The dense side is medium 1 when eta1 > eta2 (rays entering, I·N < 0).
+        const bool from_medium_1 = !ex[r].leaving;
+        EXPECT_EQ(from_medium_1 == (b.eta1 > b.eta2), dense) << b.label << " ray " << r;
+        EXPECT_NEAR(ex[r].eta, dense ? ratio : 1 / ratio, 1e-12 * ratio) << b.label;
+        const double cos2 = ex[r].cos2_theta_t;
+        positive += cos2 > band && cos2 <= 1.1e-2;
+        negative += cos2 < -band && cos2 >= -1.1e-2;
+        in_band += std::fabs(cos2) <= band;
+        theta_small += cos2 > 0.75;              // theta2 < 30 deg
+        theta_large += cos2 > 0 && cos2 < 0.25;  // theta2 > 60 deg
+        if (!dense) {
+          EXPECT_EQ(ex[r].status, Status::refracted) << b.label;
+        }
+      }
+      if (contains(b.label, "theta2 over")) {
+        EXPECT_GE(theta_small, int(kRays) / 8) << b.label;
+        EXPECT_GE(theta_large, int(kRays) / 8) << b.label;
+      }
+      if (contains(b.label, "critical")) {
+        EXPECT_GE(positive, int(kRays) / 8) << b.label;
+        EXPECT_GE(negative, int(kRays) / 8) << b.label;
+        EXPECT_GE(in_band, int(kRays) / 4) << b.label;
+      }
+      if (contains(b.label, "150 .. 600 u")) {
+        EXPECT_EQ(ratio, 10) << b.label;
+        ++cos2_batches;
+        for (const auto& e : ex)
+          cos2_few_hundred_u += e.cos2_theta_t >= 100 * u && e.cos2_theta_t <= 800 * u;
+      }
+      if (b.incident[0] == Vec3<double>{0x1.ea898ep-1, -0x1.24133cp-2, -0x1.b943d8p-6} &&
+          b.normal[0] == Vec3<double>{0x1.ea8906p-1, -0x1.2427f6p-2, -0x1.adc0acp-6}) {
+        literal = true;
+        EXPECT_EQ(b.eta1, 1.0);
+        EXPECT_EQ(b.eta2, 1000.0);
+        EXPECT_TRUE(ex[0].leaving);
+        EXPECT_EQ(ex[0].status, Status::refracted);
+        EXPECT_NEAR(double(ex[0].cos_theta_t), std::sqrt(0.5), 1e-3);  // theta2 = 45 deg
+      }
+    }
+    EXPECT_EQ(seen.size(), 2 * ratios.size()) << name(s);
+    EXPECT_EQ(literal, s == Storage::float32) << name(s);
+    EXPECT_EQ(cos2_batches, 2) << name(s);
+    EXPECT_GE(cos2_few_hundred_u, 2 * int(kRays) * 9 / 10) << name(s);
+  }
+}
+
+TEST(HardCases, SubnormalIndicesAreSubnormal) {
+  for (const Storage s : kStorages) {
+    const double tiny = min_normal(s);
+    const double max = s == Storage::float32 ? double(std::numeric_limits<float>::max())
+                                             : std::numeric_limits<double>::max();
+    const hc::Family& f = family(families(s), "subnormal-index");
+    int both_subnormal = 0, one_subnormal = 0, near_max = 0, at_max = 0, sides[2] = {0, 0};
+    bool issue_pair = false;
+    for (const hc::Batch& b : f.batches) {
+      const double ratio = b.eta1 / b.eta2;
+      EXPECT_GE(ratio, 0x1p-20) << b.label;
+      EXPECT_LE(ratio, 0x1p20) << b.label;
+      const bool sub1 = b.eta1 < tiny, sub2 = b.eta2 < tiny;
+      both_subnormal += sub1 && sub2;
+      one_subnormal += sub1 != sub2;
+      if (b.eta1 >= max / 2 && b.eta2 >= max / 2) {
+        ++near_max;
+        at_max += b.eta1 == max || b.eta2 == max;
+        EXPECT_TRUE(ratio >= 0.74 && ratio <= 1.34) << b.label;
+      } else {
+        EXPECT_TRUE(sub1 || sub2) << b.label;
+      }
+      issue_pair |= s == Storage::float32 ? b.eta1 == 0x1p-149 && b.eta2 == 0x1.8p-148
+                                          : b.eta1 == 0x1p-1074 && b.eta2 == 0x1.8p-1073;
+      for (std::size_t r = 0; r < b.incident.size(); ++r) {
+        const exact::Refraction ex = exact::refract(b.incident[r], b.normal[r], b.eta1, b.eta2);
+        EXPECT_NE(ex.status, Status::invalid_input) << b.label;
+        ++sides[ex.leaving];
+      }
+    }
+    EXPECT_GE(both_subnormal, 4) << name(s);
+    EXPECT_GE(one_subnormal, 2) << name(s);
+    EXPECT_GE(near_max, 4) << name(s);
+    EXPECT_GE(at_max, 4) << name(s);
+    EXPECT_TRUE(issue_pair) << name(s);
+    EXPECT_GT(sides[0], 100) << name(s);
+    EXPECT_GT(sides[1], 100) << name(s);
+  }
+}
+
+TEST(HardCases, ScaledIncidentLengths) {
+  for (const Storage s : kStorages) {
+    const double u = hc::unit_roundoff(s), tiny = min_normal(s);
+    const bool f32 = s == Storage::float32;
+    const hc::Family& f = family(families(s), "scaled-incident");
+    EXPECT_FALSE(f.unit_incident);
+    EXPECT_TRUE(f.unit_normal);
+    double shortest = 1, longest = 1;
+    bool literal = false;
+    for (const hc::Batch& b : f.batches) {
+      const bool sub = contains(b.label, "subnormal");
+      EXPECT_TRUE(sub || contains(b.label, "huge")) << b.label;
+      int sides[2] = {0, 0};
+      for (std::size_t r = 0; r < b.incident.size(); ++r) {
+        const Vec3<double>& i = b.incident[r];
+        const double l = len(i);
+        shortest = std::min(shortest, l);
+        longest = std::max(longest, l);
+        if (sub) {
+          EXPECT_LT(l, tiny) << b.label << " ray " << r;
+        } else {
+          EXPECT_GE(l, f32 ? 0x1p99 : 0x1p989) << b.label;
+          // |I|^2 is beyond the storage type's range.
+          EXPECT_GT(static_cast<long double>(l) * l,
+                    f32 ? static_cast<long double>(std::numeric_limits<float>::max())
+                        : static_cast<long double>(std::numeric_limits<double>::max()))
+              << b.label;
+        }
+        const exact::Refraction ex = exact::refract(i, b.normal[r], b.eta1, b.eta2);
+        EXPECT_GE(double(ex.cos_theta_i), 0x1p12 * u) << b.label << " ray " << r;
+        ++sides[ex.leaving];
+        literal |= i == Vec3<double>{-0x1p-147, -0x1.8p-148, 0x1.ep-146};
+      }
+      EXPECT_GE(sides[0], int(kRays) / 3) << b.label;
+      EXPECT_GE(sides[1], int(kRays) / 3) << b.label;
+    }
+    EXPECT_LE(shortest, f32 ? 0x1p-145 : 0x1p-1070) << name(s);
+    EXPECT_GE(longest, f32 ? 0x1p125 : 0x1p1021) << name(s);
+    EXPECT_EQ(literal, f32) << name(s);
+  }
+}
+
+TEST(HardCases, NonUnitBothLengths) {
+  for (const Storage s : kStorages) {
+    const double u = hc::unit_roundoff(s);
+    const hc::Family& f = family(families(s), "non-unit-both");
+    EXPECT_FALSE(f.unit_incident);
+    EXPECT_FALSE(f.unit_normal);
+    int near_sides[2] = {0, 0}, far_small = 0, far_large = 0, moderate_spread[2] = {0, 0};
+    int sides[2] = {0, 0};
+    for (const hc::Batch& b : f.batches) {
+      const bool near = contains(b.label, "100..500 u"), moderate = contains(b.label, "0.25..4");
+      const bool far = contains(b.label, "2^40");
+      EXPECT_TRUE(near || moderate || far) << b.label;
+      for (std::size_t r = 0; r < b.incident.size(); ++r) {
+        for (const Vec3<double>& v : {b.incident[r], b.normal[r]}) {
+          const double l = len(v);
+          if (near) {
+            EXPECT_GE(std::fabs(l - 1), 96 * u) << b.label;
+            EXPECT_LE(std::fabs(l - 1), 504 * u) << b.label;
+            ++near_sides[l > 1];
+          } else if (moderate) {
+            EXPECT_GE(l, 0.2499) << b.label;
+            EXPECT_LE(l, 4.001) << b.label;
+            moderate_spread[0] += l < 0.5;
+            moderate_spread[1] += l > 2;
+          } else {
+            const bool small = l >= 0x1p-40 * (1 - 4 * u) && l <= 0x1p-39 * (1 + 4 * u);
+            const bool large = l >= 0x1p40 * (1 - 4 * u) && l <= 0x1p41 * (1 + 4 * u);
+            EXPECT_TRUE(small || large) << b.label << " length " << l;
+            far_small += small;
+            far_large += large;
+          }
+        }
+        const exact::Refraction ex = exact::refract(b.incident[r], b.normal[r], b.eta1, b.eta2);
+        EXPECT_GE(double(ex.cos_theta_i), 0x1p11 * u) << b.label << " ray " << r;
+        ++sides[ex.leaving];
+      }
+    }
+    EXPECT_GT(near_sides[0], 20) << name(s);
+    EXPECT_GT(near_sides[1], 20) << name(s);
+    EXPECT_GT(moderate_spread[0], 10) << name(s);
+    EXPECT_GT(moderate_spread[1], 10) << name(s);
+    EXPECT_GT(far_small, 50) << name(s);
+    EXPECT_GT(far_large, 50) << name(s);
+    EXPECT_GT(sides[0], 100) << name(s);
+    EXPECT_GT(sides[1], 100) << name(s);
   }
 }
 

@@ -22,6 +22,29 @@
 //    therefore see the intended sign and size of cos(theta1), down to subnormal values and 0.
 //  * Deterministic from the seed on every platform: std::mt19937_64, own uniform mapping, and
 //    only correctly rounded arithmetic (+ - * / sqrt) in the construction.
+//
+// What the families added for issue 12 relax (everything not listed holds as above):
+//  * "grazing-rotated": aims at grazing incidence (|cos(theta1)| ~ 2^-k down to ~u^2 and 0, so
+//    the 2^12 u floor does not hold), and its dot products are deliberately NOT exact in the
+//    storage type: only the exact reference knows the rounded pair's side. Normals are off every
+//    axis (each component >= 1/8 in magnitude) but two of its three ray kinds draw them from
+//    special sets: the cones at 30 and 14.5 deg about the axes (exact levels 2^-k) and the
+//    plane-symmetric normals ((1+d)/2, (1-d)/2, c) up to the cube's symmetries (I·N = 0
+//    exactly). The equal-indices batch opens with the axis-aligned I = (1, -0, 0), N = (0, 0, 1),
+//    and the float 1/1.5 "rounded" batch with issue 12's literal ray (|cos(theta1)| ~ 2e-9).
+//  * "large-ratio": relative indices up to 2^20 (and down to 2^-20), far outside 0.25 .. 4.
+//    Half of its near-critical rays (and all of those inside the 64 u band of cos^2 theta2 = 0)
+//    use signed, permuted AXIS normals: about a random normal, rounding I moves cos^2 theta2 by
+//    ~2 eta u, which at eta = 2^20 would erase any target. The float 1 -> 1000 batch opens with
+//    issue 12's literal ray.
+//  * "subnormal-index": the indices themselves are subnormal (or the largest finite values) of
+//    the storage type; the rays are the general mixture and keep every guarantee.
+//  * "scaled-incident" (unit_incident false): |I| subnormal (I·N and |I|^2 underflow) or huge
+//    (|I|^2 overflows); subnormal components carry few significant bits, so the direction of I is
+//    that of the rounded vector, but |cos(theta1)| >= 2^12 u is checked on the stored pair. N
+//    stays unit and off-axis.
+//  * "non-unit-both" (unit_incident and unit_normal false): |I| and |N| independently near 1
+//    (1 +- 100 .. 500 u), 0.25 .. 4, or ~2^+-40.
 #pragma once
 
 #include <cstddef>
@@ -45,7 +68,11 @@ struct Batch {
 /// A named set of batches that stress one numerical weakness.
 struct Family {
   std::string name, description;
-  bool unit_incident = true;  ///< False only for "non-unit" (meant for Whitted's formula).
+  /// False where |I| != 1 is the point: "non-unit" (meant for Whitted's formula),
+  /// "scaled-incident" and "non-unit-both" (for every method whose contract accepts any length).
+  bool unit_incident = true;
+  /// False where |N| != 1 is the point: "non-unit-both" only.
+  bool unit_normal = true;
   std::vector<Batch> batches;
 
   std::size_t ray_count() const;
@@ -61,7 +88,8 @@ double unit_roundoff(Storage storage);
 double round_to(Storage storage, double x);
 
 /// The hard families, in a fixed order: "normal", "grazing", "critical", "eta-near-1",
-/// "thin-air", "extreme-ratio", "absurd-ratio", "non-unit", "leaving", "subnormal", "invalid".
+/// "thin-air", "extreme-ratio", "absurd-ratio", "non-unit", "leaving", "subnormal", "invalid",
+/// "grazing-rotated", "large-ratio", "subnormal-index", "scaled-incident", "non-unit-both".
 std::vector<std::string> family_names();
 
 /// One family by name, rays_per_batch rays in each of its batches (>= 1). Throws
