@@ -877,14 +877,20 @@ void make_subnormal_index(Maker& m) {
 /// Random off-axis unit N and I over the chosen hemisphere, I then scaled by 2^e and rounded
 /// (subnormal components lose bits); redrawn until the STORED pair keeps |cos(theta1)| >=
 /// 2^12 u, so that coarse subnormal components cannot make a grazing ray by accident.
+/// I_hat·N_hat of a stored I (any non-zero length) and a unit n_hat, in __float128: products of
+/// stored values are exact there, so the sign and size are right far below 2^12 u.
+Q stored_cosine(const Vec3<double>& i, const V& n_hat) {
+  const V iq = widen(i);
+  return dot(iq, n_hat) / math::sqrt(dot(iq, iq));
+}
+
 Pair scaled_incident(Rng& rng, const Traits& t, int e, bool leaving) {
   for (;;) {
     const Vec3<double> n = rotated_unit(rng, t);
     const V nq = math::normalize(widen(n));
     const Vec3<double> i = store(t, hemisphere(rng, nq, leaving, t.min_c1) * math::ldexp(Q(1), e));
     if (math::is_zero(i)) continue;
-    const V iq = widen(i);
-    const Q c1 = dot(iq, nq) / math::sqrt(dot(iq, iq));
+    const Q c1 = stored_cosine(i, nq);
     if (math::fabs(c1) >= Q(t.min_c1) && (c1 > 0) == leaving) return {i, n};
   }
 }
@@ -911,8 +917,7 @@ void make_scaled_incident(Maker& m) {
                 const Vec3<double> i{-0x1p-147, -0x1.8p-148, 0x1.ep-146};
                 for (;;) {
                   const Vec3<double> n = rotated_unit(rng, t);
-                  const V iq = widen(i), nq = math::normalize(widen(n));
-                  if (math::fabs(dot(iq, nq)) / math::sqrt(dot(iq, iq)) >= Q(t.min_c1))
+                  if (math::fabs(stored_cosine(i, math::normalize(widen(n)))) >= Q(t.min_c1))
                     return Pair{i, n};
                 }
               }

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <set>
@@ -563,6 +564,13 @@ TEST(HardCases, GrazingRotatedReachesEveryLevelOnBothSides) {
         }
       }
     }
+    std::printf(
+        "[          ] grazing-rotated %s: cone c1 %.3g .. %.3g in %zu binades, sides %d/%d; "
+        "rounded c1 min %.3g, below u %d/%d; zero rays %d (storage dot != 0 in %d); storage "
+        "sign wrong %d\n",
+        name(s), cone_min, cone_max, cone_binades.size(), cone_sides[0], cone_sides[1], rounded_min,
+        rounded_sides_below_u[0], rounded_sides_below_u[1], zero_rays, zero_seen_nonzero,
+        storage_wrong);
     EXPECT_EQ(equal_batches, 1) << name(s);
     // Exact levels 2^-k on the cones: k = 4 .. deepest, a binade (almost) each, both sides.
     EXPECT_LE(cone_min, std::ldexp(1.0, 1 - deepest)) << name(s);
