@@ -152,8 +152,8 @@ AccuracyResult AccuracyProbe::measure(const Variant& v) {
   r.hard_conditioned_bound = refract::accuracy::conditioned_bound({v.method, v.form, v.precision});
   for (std::size_t fi = 0; fi < h.families.size(); ++fi) {
     const refract::hard_cases::Family& family = h.families[fi];
-    // Heckbert's and the third formula assume unit I: "non-unit" is outside their contract.
-    if (!family.unit_incident && v.method != refract::Method::whitted) continue;
+    // The textbook forms assume unit I and N (Whitted's: N): such families are outside them.
+    if (!refract::accuracy::in_contract({v.method, v.form, v.precision}, family.name)) continue;
     refract::metrics::BatchStats fs;
     fs.label = family.name;
     fs.epsilon = config.epsilon;

@@ -57,9 +57,9 @@ inline refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, re
 //    tangential part taken whole: no cancellation anywhere, and |T|^2 = eta^2 sin^2 + c2^2 = 1 to a
 //    few u because both come from the same sin^2.
 //  - eta_i == eta_t returns I unchanged where it is unit within rounding, else I_hat.
-//  For absurd ratios (eta^2 beyond the largest finite value) eta sin^2 theta1 overflows to +inf
-//  and the ray is reported as totally reflected, never as NaN; at exact normal incidence (I x N
-//  = 0) it is refracted, T = -N_hat.
+//  For absurd ratios (eta sin theta1 beyond the largest finite value) cos^2 theta_t is -inf and
+//  the ray is reported as totally reflected, never as NaN; at exact normal incidence (I x N = 0)
+//  it is refracted, T = -N_hat.
 #define REFRACT_HECKBERT_STABLE_TERMS(X) X(real, eta) X(real, one_minus_eta2) X(mask, same_index)
 REFRACT_INDEX_TERMS(refract_heckbert_stable, REFRACT_HECKBERT_STABLE_TERMS)
 
@@ -76,18 +76,21 @@ inline refract_mask_v REFRACT_FN(refract_heckbert_stable_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_heckbert_stable_terms) k,
     refract_vec3_v* t) {
   REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
+  // eta sin(theta1) as a vector, T's tangential part: its square, not eta^2 times sin^2, so that
+  // no subnormal sin^2 loses bits at absurd ratios.
+  refract_vec3_v eta_tangential = REFRACT_FN(refract_scale3)(g.tangential, k.eta);
   refract_real_v eta_c1 = k.eta * g.cos1;
-  refract_real_v cos2_theta_t = g.cos1 * g.cos1 > g.sin2
-                                    ? fma(-(k.eta * g.sin2), k.eta, REFRACT_R(1))
-                                    : fma(eta_c1, eta_c1, k.one_minus_eta2);
+  refract_real_v cos2_theta_t =
+      g.cos1 * g.cos1 > g.sin2
+          ? REFRACT_R(1) - REFRACT_FN(refract_dot3)(eta_tangential, eta_tangential)
+          : fma(eta_c1, eta_c1, k.one_minus_eta2);
   refract_mask_v total_internal_reflection = !(cos2_theta_t >= REFRACT_R(0));
   // c2 at least 8 epsilon: at the critical angle (cos^2 within rounding of 0) the tangential
   // part's own rounding (~u off the surface) must not carry T to the wrong side; the floor moves
   // T by at most 8 epsilon there, and nowhere else (outside the TIR band c2 > 8 sqrt(u)).
   refract_real_v c2 =
       fmax(REFRACT_SQRT(fmax(cos2_theta_t, REFRACT_R(0))), REFRACT_R(8) * REFRACT_REAL_EPSILON);
-  refract_vec3_v refracted =
-      REFRACT_FN(refract_fma3)(g.normal, -c2, REFRACT_FN(refract_scale3)(g.tangential, k.eta));
+  refract_vec3_v refracted = REFRACT_FN(refract_fma3)(g.normal, -c2, eta_tangential);
   *t = REFRACT_FN(refract_zero_where3)(
       REFRACT_FN(refract_select3)(refracted, REFRACT_FN(refract_unchanged_direction)(i, g),
                                   k.same_index),

@@ -45,16 +45,17 @@ inline refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refra
 // (vec3.cl), as in heckbert.cl. With the tangential part I_hat + c1 N_hat taken whole,
 // I_hat + beta N_hat = (I_hat + c1 N_hat) - sqrt(n^2 - sin^2 theta1) N_hat: no cancellation.
 //  - The radicand n^2 - 1 + c1^2 = n^2 - sin^2(theta1) from the better form per ray, as in
-//    heckbert.cl: n^2 - sin^2 where theta1 < 45 degrees (ratios n << 1, leaving a dense medium near
-//    normal incidence), c1^2 + (n^2 - 1) with one fma elsewhere, n^2 - 1 = (n - 1)(n + 1) with
+//    heckbert.cl: n^2 (1 - (sin/n)^2) where theta1 < 45 degrees (ratios n << 1, leaving a dense
+//    medium near normal incidence), c1^2 + (n^2 - 1) with one fma elsewhere, n^2 - 1 = (n - 1)(n + 1) with
 //    n - 1 = (eta_t - eta_i)/eta_i from the indices (exact difference within a factor 2).
 //  - The ratio is clamped at REFRACT_RATIO_CAP (2^40 in float): into a medium that much denser no
 //    ray can be totally reflected, and the clamp moves T by less than 2^-40, below float's ulp,
 //    while n^2 can no longer overflow.
-//  - The division by n is a multiplication by 1/n, computed once per pair of indices.
+//  - T = (I_hat + beta N_hat)/n is formed as (tangential/n) - (sqrt(n^2 - sin^2)/n) N_hat, the
+//    division by n a multiplication by 1/n computed once per pair of indices.
 //  - eta_i == eta_t returns I unchanged where it is unit within rounding, else I_hat.
 #define REFRACT_OTHER_STABLE_TERMS(X) \
-  X(real, n_ratio) X(real, n2) X(real, n2_minus_1) X(real, inverse_n) X(mask, same_index)
+  X(real, n_ratio) X(real, n2_minus_1) X(real, inverse_n) X(mask, same_index)
 REFRACT_INDEX_TERMS(refract_other_stable, REFRACT_OTHER_STABLE_TERMS)
 
 inline REFRACT_FN(refract_other_stable_terms)
@@ -62,7 +63,6 @@ inline REFRACT_FN(refract_other_stable_terms)
   REFRACT_FN(refract_other_stable_terms) k;
   refract_real_v ratio = REFRACT_DIV(eta_t, eta_i);
   k.n_ratio = fmin(ratio, REFRACT_RATIO_CAP);
-  k.n2 = k.n_ratio * k.n_ratio;
   k.n2_minus_1 = ratio <= REFRACT_R(2)
                      ? REFRACT_DIV(eta_t - eta_i, eta_i) * (REFRACT_R(1) + k.n_ratio)
                      : (k.n_ratio - REFRACT_R(1)) * (k.n_ratio + REFRACT_R(1));
@@ -75,19 +75,23 @@ inline refract_mask_v REFRACT_FN(refract_other_stable_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_other_stable_terms) k,
     refract_vec3_v* t) {
   REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
-  refract_real_v radicand = g.cos1 * g.cos1 > g.sin2 ? k.n2 - g.sin2
-                                                     : fma(g.cos1, g.cos1, k.n2_minus_1);
+  // Where theta1 < 45 degrees the radicand over n^2, 1 - (sin theta1/n)^2, from the tangential
+  // part divided by n (T's own): no subnormal n^2 - sin^2 at absurd ratios.
+  refract_vec3_v tangential_over_n = REFRACT_FN(refract_scale3)(g.tangential, k.inverse_n);
+  refract_mask_v sine_form = g.cos1 * g.cos1 > g.sin2;
+  refract_real_v radicand =
+      sine_form ? REFRACT_R(1) - REFRACT_FN(refract_dot3)(tangential_over_n, tangential_over_n)
+                : fma(g.cos1, g.cos1, k.n2_minus_1);
   refract_mask_v total_internal_reflection = !(radicand >= REFRACT_R(0));
-  // root = n cos(theta_t) at least 8 epsilon n, as heckbert.cl floors c2: at the critical angle the
-  // tangential part's rounding must not carry T to the wrong side.
-  refract_real_v root = fmax(REFRACT_SQRT(fmax(radicand, REFRACT_R(0))),
-                             k.n_ratio * (REFRACT_R(8) * REFRACT_REAL_EPSILON));
-  refract_vec3_v t_prime = REFRACT_FN(refract_fma3)(g.normal, -root, g.tangential);
+  // sqrt(n^2 - sin^2)/n, the normal part of T, at least 8 epsilon as heckbert.cl floors c2: at the
+  // critical angle the tangential part's rounding must not carry T to the wrong side.
+  refract_real_v root = REFRACT_SQRT(fmax(radicand, REFRACT_R(0)));
+  refract_real_v normal_part =
+      fmax(sine_form ? root : root * k.inverse_n, REFRACT_R(8) * REFRACT_REAL_EPSILON);
+  refract_vec3_v refracted = REFRACT_FN(refract_fma3)(g.normal, -normal_part, tangential_over_n);
   // T'·N_hat = -sqrt(n^2 - sin^2 theta1) < 0 in exact arithmetic; T' vanishes only where the
-  // ratio is beyond what the precision resolves (n^2 underflows at normal incidence): report it
-  // rather than return a zero vector.
-  total_internal_reflection |= REFRACT_FN(refract_is_zero3)(t_prime) & !k.same_index;
-  refract_vec3_v refracted = REFRACT_FN(refract_scale3)(t_prime, k.inverse_n);
+  // ratio is beyond what the precision resolves: report it rather than return a zero vector.
+  total_internal_reflection |= REFRACT_FN(refract_is_zero3)(refracted) & !k.same_index;
   *t = REFRACT_FN(refract_zero_where3)(
       REFRACT_FN(refract_select3)(refracted, REFRACT_FN(refract_unchanged_direction)(i, g),
                                   k.same_index),

@@ -97,6 +97,9 @@ inline refract_mask_v REFRACT_FN(refract_whitted_stable_with_terms)(
                           terms.sigma_n * (REFRACT_R(8) * REFRACT_REAL_EPSILON));
   refract_vec3_v t_prime =
       REFRACT_FN(refract_fma3)(g.normal, -s, REFRACT_FN(refract_scale3)(g.tangential, terms.sigma));
+  // T' rescaled by a power of two before Whitted's normalisation: sigma = eta can be tiny (absurd
+  // ratios), and |T'|^2 must not be subnormal.
+  t_prime = REFRACT_FN(refract_rescale_pow2)(t_prime);
   refract_real_v t_length2 = REFRACT_FN(refract_dot3)(t_prime, t_prime);
   // |T'|^2 = sigma^2 n^2 > 0 in exact arithmetic; a vanishing T' means the ratio is beyond what
   // the precision resolves (|ratio| ~ 1e-20 at normal incidence): report it, never divide 0 by 0.

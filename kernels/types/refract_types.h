@@ -98,6 +98,7 @@ typedef uint16 refract_bits16;
 typedef int refract_mask1;
 
 #ifdef REFRACT_STORAGE_DOUBLE
+#define REFRACT_STORAGE_EPSILON REFRACT_R(DBL_EPSILON)
 typedef double refract_store_t;
 typedef double4 refract_store_t4;
 typedef double8 refract_store_t8;
@@ -106,6 +107,8 @@ typedef double16 refract_store_t16;
 #define refract_convert_store8(x) convert_double8(x)
 #define refract_convert_store16(x) convert_double16(x)
 #else
+// The mixed tier's inputs are floats: a float unit vector is unit within float's epsilon.
+#define REFRACT_STORAGE_EPSILON REFRACT_R(FLT_EPSILON)
 typedef float refract_store_t;
 typedef float4 refract_store_t4;
 typedef float8 refract_store_t8;

@@ -183,12 +183,12 @@ inline REFRACT_FN(refract_incidence)
   return g;
 }
 // What a stable form returns for equal indices: I itself where it is unit within rounding
-// (|I|^2 within 4 epsilon of 1), so that a ray crossing between equal indices passes bit for bit;
+// (|I|^2 within 4 epsilon of the storage type of 1), so that a ray crossing between equal indices passes bit for bit;
 // elsewhere I_hat = tangential - c1 N_hat.
 inline refract_vec3_v REFRACT_FN(refract_unchanged_direction)(refract_vec3_v i,
                                                               REFRACT_FN(refract_incidence) g) {
   refract_mask_v unit = fabs(REFRACT_FN(refract_dot3)(i, i) - REFRACT_R(1)) <=
-                        REFRACT_R(4) * REFRACT_REAL_EPSILON;
+                        REFRACT_R(4) * REFRACT_STORAGE_EPSILON;
   return REFRACT_FN(refract_select3)(REFRACT_FN(refract_fma3)(g.normal, -g.cos1, g.tangential), i,
                                      unit);
 }

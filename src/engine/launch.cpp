@@ -76,6 +76,14 @@ void check_indices(double eta1, double eta2, Precision precision) {
     // -cl-finite-math-only lets the compiler assume no Inf/NaN ever arises. The stable forms
     // keep every intermediate finite only while the ratio stays inside this range, so the tier
     // refuses what it could not classify.
+    // Denormals may be flushed to zero under its options (0/0 in the index terms): the indices
+    // must be normal floats.
+    for (auto [v, name] : {std::pair{eta1, "eta1"}, std::pair{eta2, "eta2"}})
+      if (static_cast<float>(v) < std::numeric_limits<float>::min())
+        throw ArgumentError(std::string(name) + " = " + number(v) +
+                            " is subnormal in float, which precision 'float-fast' may flush to "
+                            "zero: it takes indices from 2^-126 (1.18e-38); Precision::float32 "
+                            "handles it");
     double ratio = eta1 / eta2;
     if (!(ratio >= 0x1p-20 && ratio <= 0x1p20))
       throw ArgumentError(

@@ -19,8 +19,39 @@ std::vector<Variant> all_variants() {
 }
 
 double conditioned_bound(const Variant& v) {
-  bool correctly_rounded = v.precision == Precision::float_correct || needs_fp64(v.precision);
-  return 16 * (correctly_rounded ? 1 : 2) * (v.precision == Precision::float_fast ? 2 : 1);
+  // The worst measured over every hard-case family, 3 seeds x 1024 rays per batch (PoCL on the
+  // CPU, docs/accuracy.md, "The bound per tier"), with a margin of about 10 %: float-fast 5.4,
+  // float and float-correct 7.7, mixed 0.77, double 7.5.
+  switch (v.precision) {
+    case Precision::float_fast:
+      return 6;
+    case Precision::float32:
+    case Precision::float_correct:
+      return 8.5;
+    case Precision::mixed:
+      return 1;
+    case Precision::float64:
+      return 8.5;
+  }
+  return 0;
+}
+
+bool in_contract(const Variant& v, std::string_view family) {
+  if (v.form == Form::stable) return true;
+  // The textbook forms assume unit I and N, as Heckbert's note does; Whitted's, unit N only.
+  static const std::map<std::string, std::pair<bool, bool>, std::less<>> units = [] {
+    std::map<std::string, std::pair<bool, bool>, std::less<>> m;
+    for (const std::string& name : hard_cases::family_names()) {
+      const hard_cases::Family f =
+          hard_cases::make_family(name, 1, 1, hard_cases::Storage::float64);
+      m[name] = {f.unit_incident, f.unit_normal};
+    }
+    return m;
+  }();
+  const auto it = units.find(family);
+  if (it == units.end()) return true;  // "standard": unit I and N
+  const auto [unit_incident, unit_normal] = it->second;
+  return unit_normal && (unit_incident || v.method == Method::whitted);
 }
 
 namespace {

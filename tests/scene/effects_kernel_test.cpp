@@ -170,6 +170,10 @@ TEST(Fresnel, EqualIndicesReflectNothing) {
   std::vector<double> degrees = {0, 10, 30, 60, 85};
   std::vector<float> i, n;
   fan(degrees, i, n);
+  // And a ray exactly along the surface (I·N = 0): reflectance 1 there before, with T = I.
+  i.insert(i.end(), {1, 0, 0});
+  n.insert(n.end(), {0, 0, 1});
+  degrees.push_back(90);
   All a = run_fx(i, n, 1.333, 1.333, exact_fresnel());
   for (std::size_t k = 0; k < degrees.size(); ++k) {
     EXPECT_EQ(a.reflectance[k], 0.0f) << degrees[k];

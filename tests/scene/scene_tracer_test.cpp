@@ -177,11 +177,6 @@ Input scene_rays(const scene::Scene& s, std::size_t rays_per_batch, std::uint64_
   const auto interfaces = static_cast<std::int32_t>(s.interfaces.size());
   std::size_t k = 0;
   for (const std::string& name : hard_cases::family_names()) {
-    // Issue 12: the kernels still take the side from the storage type's rounded I·N, which
-    // "grazing-rotated" makes wrong (I·N exactly 0 or ~2^-50 on off-axis normals), so a
-    // one-sided specialisation and the everything-on kernel disagree there. Drop this skip when
-    // the side comes from the exact sign of the rounded inputs' dot product.
-    if (name == "grazing-rotated") continue;
     const hard_cases::Family f =
         hard_cases::make_family(name, rays_per_batch, seed, hard_cases::Storage::float32);
     for (const hard_cases::Batch& b : f.batches)

@@ -28,12 +28,11 @@ std::vector<accuracy::Row> rows_for(Method m, Form f) {
   return accuracy::run(engine(), variants, o);
 }
 
-// Families where a variant's precondition does not hold: Heckbert's and the third formula assume
-// unit I (the "non-unit" family is for Whitted's), and absurd ratios (1e-20, 1e20) are held only
-// to "no NaN, no Inf" (docs/accuracy.md explains why the TIR decision there is out of reach).
+// Families where a variant's precondition does not hold: the textbook forms assume unit I and N
+// (accuracy::in_contract). Every family, absurd ratios (1e-20, 1e20) included, is within the
+// stable forms' contract.
 bool preconditions_hold(const accuracy::Row& r) {
-  if (r.family == "non-unit" && r.variant.method != Method::whitted) return false;
-  return r.family != "absurd-ratio";
+  return accuracy::in_contract(r.variant, r.family);
 }
 
 std::string name_of(const accuracy::Row& r) {
@@ -61,15 +60,16 @@ TEST_P(StableForms, MeetTheirBoundsOnEveryFamilyAtEveryTier) {
     if (!preconditions_hold(r)) continue;
     EXPECT_EQ(s.tir_misclassified, 0u) << "TIR flag wrong outside the 64-eps band";
     EXPECT_EQ(s.side_errors, 0u);
-    // Angle error <= C eps (1 + kappa); C = 16, doubled where divide/sqrt are not correctly
-    // rounded, doubled again for native_ functions (docs/numerics.md, "Asserted bounds"; measured
-    // worst: docs/accuracy.md).
+    // Angle error <= C eps (1 + kappa), one C per tier, every index ratio the API accepts
+    // (docs/accuracy.md, "The bound per tier").
     EXPECT_LE(s.max_conditioned_error, accuracy::conditioned_bound(r.variant));
-    // Snell residual |T x N - eta (I x N)| <= 8 eps max(1, eta), eta <= 4 in these families
-    // (doubled for native_ functions).
-    EXPECT_LE(s.max_snell_residual_eps,
-              32.0 * (r.variant.precision == Precision::float_fast ? 2 : 1));
-    EXPECT_LE(s.max_unit_error_eps, 32.0);
+    // T unit to a few u (measured worst 9.4 u, double).
+    EXPECT_LE(s.max_unit_error_eps, 10.0);
+    // Snell residual |T x N - eta (I x N)| (measured worst 8.5 u, float-fast), except at absurd
+    // ratios, where eta (I x N) of a refracted ray is a product of a 1e20 and a 1e-20.
+    if (r.family != "absurd-ratio") {
+      EXPECT_LE(s.max_snell_residual_eps, 10.0);
+    }
   }
 }
 

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "refract/engine.hpp"
@@ -41,9 +42,14 @@ struct Options {
 /// storage and index rounding, and shared by the variants that see the same inputs.
 std::vector<Row> run(Engine& engine, const std::vector<Variant>& variants, const Options& options);
 
-/// The allowance a stable variant is held to, in its epsilon: angle error <= bound (1 + kappa)
-/// (docs/numerics.md, "Asserted bounds": 16, doubled where divide and sqrt are not correctly
-/// rounded, doubled again for native_ functions).
+/// The constant C a stable variant's tier is held to, in its epsilon: angle error <= C (1 + kappa)
+/// over every hard-case family, every index ratio the API accepts included (docs/accuracy.md,
+/// "The bound per tier": the worst measured, with a margin of about 10 %).
 double conditioned_bound(const Variant& v);
+
+/// Whether a family's rays are within a variant's contract: the stable forms take I and N of
+/// any non-zero finite length; the textbook forms assume unit I and N, as Heckbert's note does
+/// (Whitted's textbook form: unit N, any length of I).
+bool in_contract(const Variant& v, std::string_view family);
 
 }  // namespace refract::accuracy
