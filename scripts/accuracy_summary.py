@@ -1,10 +1,24 @@
 #!/usr/bin/env python3
 """Summarises `refract accuracy --out-json FILE` (or `refract accuracy --json > FILE`) as
-markdown: one row per method x form x precision, worst figures over the hard-case families whose preconditions hold (Heckbert's and the third
-formula assume unit I, so "non-unit" counts only for Whitted's; absurd ratios are held to "no NaN"
-and reported in their own columns)."""
+markdown: one row per method x form x precision, worst figures over the hard-case families within
+the variant's contract (accuracy::in_contract: the stable forms take I and N of any non-zero
+length, so every family counts for them; the textbook forms assume unit I and N, Whitted's unit N
+only, so "non-unit", "scaled-incident" and "non-unit-both" count only where that holds). The Snell
+residual leaves out "absurd-ratio" (eta (I x N) is a product of 1e20 and 1e-20 there)."""
 import json
 import sys
+
+NON_UNIT_INCIDENT = {"non-unit", "scaled-incident", "non-unit-both"}
+NON_UNIT_NORMAL = {"non-unit-both"}
+
+
+def in_contract(method, form, family):
+    if form == "stable":
+        return True
+    if family in NON_UNIT_NORMAL:
+        return False
+    return family not in NON_UNIT_INCIDENT or method == "whitted"
+
 
 doc = json.load(open(sys.argv[1]))
 rows = {}
@@ -12,27 +26,29 @@ for r in doc["rows"]:
     if not r["supported"]:
         continue
     key = (r["method"], r["form"], r["precision"])
-    s = rows.setdefault(key, {"kappa": 0.0, "snell": 0.0, "nan": 0, "tir": 0, "std": None,
-                              "absurd_nan": 0, "absurd_tir": 0, "worst": ""})
+    s = rows.setdefault(key, {"kappa": 0.0, "snell": 0.0, "unit": 0.0, "nan": 0, "tir": 0,
+                              "side": 0, "std": None, "worst": "", "bound": None})
     if r["family"] == "standard":
         s["std"] = r["max_angle_error_eps"]
-    if r["family"] == "absurd-ratio":
-        s["absurd_nan"] += r["nan_count"]
-        s["absurd_tir"] += r["tir_misclassified"]
+    if not in_contract(r["method"], r["form"], r["family"]):
         continue
-    if r["family"] == "non-unit" and r["method"] != "whitted":
-        continue
+    if r["form"] == "stable":
+        s["bound"] = r["bound_kappa_normalised"]
     k = r["max_kappa_normalised_error"]
     if k > s["kappa"]:
         s["kappa"], s["worst"] = k, r["family"]
-    s["snell"] = max(s["snell"], r["max_snell_residual_eps"])
+    if r["family"] != "absurd-ratio":
+        s["snell"] = max(s["snell"], r["max_snell_residual_eps"])
+    s["unit"] = max(s["unit"], r["max_unit_error_eps"])
     s["nan"] += r["nan_count"]
     s["tir"] += r["tir_misclassified"]
+    s["side"] += r["side_errors"]
 
 print(f"Device: {doc['device']}; {doc['rays_per_batch']} rays per batch, seed {doc['seed']}.\n")
-print("| method | form | precision | standard: max angle error (eps) | worst angle error / (eps (1+kappa)) | on family | worst Snell residual (eps) | NaN | TIR misclassified | absurd ratios: NaN | absurd: TIR miss |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
+print("| method | form | precision | standard: max angle error (eps) | worst angle error / (eps (1+kappa)) | on family | C asserted | worst Snell residual (eps) | worst \\|\\|T\\|-1\\| (eps) | NaN | TIR misclassified | side errors |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 for (m, f, p), s in rows.items():
     std = "—" if s["std"] is None else f"{s['std']:.3g}"
-    print(f"| {m} | {f} | {p} | {std} | {s['kappa']:.3g} | {s['worst']} | {s['snell']:.3g} | "
-          f"{s['nan']} | {s['tir']} | {s['absurd_nan']} | {s['absurd_tir']} |")
+    bound = "—" if s["bound"] is None else f"{s['bound']:.3g}"
+    print(f"| {m} | {f} | {p} | {std} | {s['kappa']:.3g} | {s['worst']} | {bound} | "
+          f"{s['snell']:.3g} | {s['unit']:.3g} | {s['nan']} | {s['tir']} | {s['side']} |")

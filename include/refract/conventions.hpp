@@ -4,7 +4,7 @@
 //  * I is the incident direction and points TOWARDS the surface (GLSL / Heckbert convention,
 //    not pbrt's or Mitsuba's "away from the surface").
 //  * N is the surface normal. It points INTO medium 1 ("outside", refractive index eta1);
-//    medium 2 (index eta2) lies on the other side. N must be unit length.
+//    medium 2 (index eta2) lies on the other side.
 //  * Two-sided: a ray with I·N < 0 travels from medium 1 into medium 2 and is refracted with the
 //    relative index eta = eta1/eta2. A ray with I·N > 0 travels from medium 2 into medium 1:
 //    the formulas use -N and eta = eta2/eta1. The transmitted direction T always lies on the far
@@ -13,8 +13,11 @@
 //    n = 1/eta is the ratio Whitted's and the third ("other") formula use internally.
 //    The API never takes the ratio alone: it takes eta1 and eta2 separately, so that index
 //    differences (thin layers of air, n - 1 ~ 3e-4) are formed from the indices themselves.
-//  * Heckbert's and the third formula assume unit I, as the source document does; Whitted's
-//    accepts any non-zero length of I. T and R are returned as unit vectors.
+//  * The stable forms (the default) take I and N of any non-zero finite length. The textbook
+//    forms assume unit I and N, as the source document does (Whitted's: unit N, any non-zero
+//    length of I). T and R are returned as unit vectors.
+//  * The side (I·N < 0 or > 0) is the exact sign of I·N for the values given (refract::dot_sign),
+//    in the kernels and on the host alike; I·N = +0 and -0 enter.
 //  * Status per ray: 0 refracted; 1 total internal reflection (T is the zero vector, as GLSL
 //    does; R is valid); 2 invalid input (a NaN or infinite component, or a zero-length I or N):
 //    T and R are zero vectors.
@@ -39,15 +42,15 @@ enum class Status : std::uint8_t {
 
 /// The three refraction formulas of Heckbert's note "Derivation of Refraction Formulas".
 enum class Method {
-  heckbert,  ///< T = eta I + (eta c1 - c2) N, c2 = sqrt(1 - eta^2 (1 - c1^2)). Unit I.
+  heckbert,  ///< T = eta I + (eta c1 - c2) N, c2 = sqrt(1 - eta^2 (1 - c1^2)). Textbook: unit I.
   whitted,   ///< I' = I/(-I·N), T' = alpha (I' + N) - N, T = T'/|T'|. Any non-zero |I|.
-  other,     ///< T = (I + beta N)/n, beta = c1 - sqrt(n^2 - 1 + c1^2), n = 1/eta. Unit I.
+  other,     ///< T = (I + beta N)/n, beta = c1 - sqrt(n^2 - 1 + c1^2), n = 1/eta. Textbook: unit I.
 };
 
 /// Which algebraic form of a formula is evaluated.
 enum class Form {
   textbook,  ///< Exactly the note's algebra: fragile at grazing, at eta ~ 1 and near TIR.
-  stable,    ///< Rewritten to avoid cancellation and overflow (the default).
+  stable,    ///< Rewritten to avoid cancellation and overflow; any non-zero |I|, |N| (the default).
 };
 
 /// Precision tier: storage type of the rays in memory and arithmetic type of the kernel.

@@ -1,8 +1,9 @@
 // refract: Heckbert's method [Heckbert-Hanrahan 84], as derived in Heckbert's note "Derivation of
 // Refraction Formulas" (docs/numerics.md: where the printed algebra loses accuracy, and why the
 // stable form is written as it is).
-// Inputs: I unit, towards the surface; N unit normal on I's side (I·N <= 0; the batch kernel flips
-// N for rays leaving the surface); eta_i, eta_t the indices on the incident and transmitted sides,
+// Inputs: I towards the surface, N the normal on I's side (I·N <= 0; the batch kernel flips N for
+// rays leaving the surface), both unit for the textbook form (the note's assumption), of any
+// non-zero finite length for the stable form; eta_i, eta_t the indices on the incident and transmitted sides,
 // eta = eta_i/eta_t. Returns, per lane, whether the ray is totally internally reflected. *t is
 // always written: the unit transmitted direction  T = eta I + (eta c1 - c2) N  where the mask is
 // clear, the zero vector (+0, +0, +0) where it is set.

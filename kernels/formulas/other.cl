@@ -1,6 +1,7 @@
 // refract: the third ("other") formula of Heckbert's note, Heckbert's with eta replaced by 1/n
 // (docs/numerics.md, "Third formula").
-// Inputs: I unit, towards the surface; N unit normal on I's side (I·N <= 0); eta_i, eta_t the
+// Inputs: I towards the surface, N the normal on I's side (I·N <= 0), unit for the textbook form,
+// of any non-zero finite length for the stable form; eta_i, eta_t the
 // indices on the incident and transmitted sides; n = eta_t/eta_i. Returns, per lane, whether the
 // ray is totally internally reflected. *t is always written: where the mask is clear the unit
 // transmitted direction

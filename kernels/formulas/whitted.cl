@@ -1,6 +1,7 @@
 // refract: Whitted's method [Whitted 80], in the form of Heckbert's note (docs/numerics.md,
 // "Whitted").
-// Inputs: I of any non-zero length, towards the surface; N unit normal on I's side (I·N <= 0);
+// Inputs: I of any non-zero length, towards the surface; N the normal on I's side (I·N <= 0),
+// unit for the textbook form, of any non-zero finite length for the stable form;
 // eta_i, eta_t the indices on the incident and transmitted sides; Whitted's n = eta_t/eta_i.
 // Returns, per lane, whether the ray is totally internally reflected. *t is always written: the
 // unit transmitted direction where the mask is clear, the zero vector (+0, +0, +0) where it is set.

@@ -217,9 +217,12 @@ TEST(Properties, RefractingBackGivesMinusI) {
 }
 
 TEST(Properties, EqualIndicesGiveTBitForBit) {
+  // Every stable form returns I itself between equal indices where I is unit within the storage
+  // type's rounding (random unit rays rounded to float or double are).
   Rays rays = random_rays(3000, test_seed(41));
-  for (Precision p : {Precision::float32, Precision::float_fast, Precision::float64})
-    for (Method m : {Method::heckbert, Method::other}) {
+  for (Precision p :
+       {Precision::float32, Precision::float_fast, Precision::mixed, Precision::float64})
+    for (Method m : {Method::heckbert, Method::whitted, Method::other}) {
       Rays in = stores_double(p) ? rays : rays.rounded_to_float();
       RunSpec spec;
       spec.options = {m, Form::stable, p, 0};
@@ -234,19 +237,18 @@ TEST(Properties, EqualIndicesGiveTBitForBit) {
         }
       }
     }
-  // Whitted's returns the normalised I: exactly I where |I| rounds to 1 (axis-aligned rays), and
-  // within 2 u of its direction elsewhere.
-  Rays axis;
-  axis.push({0, 0, -1}, {0, 0, 1});
-  axis.push({1, 0, 0}, normalize(Vec3<double>{-1, 1, 0}));
-  RunSpec spec;
-  spec.options = {Method::whitted, Form::stable, Precision::float32, 0};
-  Results res = run(engine(), axis.rounded_to_float(), 1.5, 1.5, spec);
-  EXPECT_EQ(res.t(0), axis.i(0));
-  EXPECT_EQ(res.t(1), axis.i(1));
-  Results gen = run(engine(), rays.rounded_to_float(), 1.5, 1.5, spec);
-  for (std::size_t k = 0; k < rays.size(); ++k)
-    ASSERT_LE(angle(gen.t(k), rays.rounded_to_float().i(k)), 2 * 0x1p-24) << "ray " << k;
+  // A non-unit I comes out normalised: within 2 u of its direction.
+  Rays scaled;
+  for (std::size_t k = 0; k < 100; ++k) scaled.push(3.0 * rays.i(k), rays.n(k));
+  for (Method m : {Method::heckbert, Method::whitted, Method::other}) {
+    RunSpec spec;
+    spec.options = {m, Form::stable, Precision::float32, 0};
+    Results res = run(engine(), scaled.rounded_to_float(), 1.5, 1.5, spec);
+    for (std::size_t k = 0; k < scaled.size(); ++k) {
+      ASSERT_LE(angle(res.t(k), scaled.rounded_to_float().i(k)), 2 * 0x1p-24) << "ray " << k;
+      ASSERT_LE(std::fabs(length(res.t(k)) - 1), 2 * 0x1p-24) << "ray " << k;
+    }
+  }
 }
 
 }  // namespace
