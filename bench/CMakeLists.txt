@@ -69,7 +69,7 @@ set(REFRACT_BENCH_DRJIT_PYTHON
 target_compile_definitions(
   refract_bench PRIVATE REFRACT_BENCH_DRJIT_PYTHON="${REFRACT_BENCH_DRJIT_PYTHON}"
                         REFRACT_BENCH_DRJIT_DRIVER="${CMAKE_CURRENT_SOURCE_DIR}/peers/drjit_peer.py")
-target_link_libraries(refract_bench PRIVATE refract CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(refract_bench PRIVATE refract refract_io CLI11::CLI11 nlohmann_json::nlohmann_json
                                             OpenMP::OpenMP_CXX)
 
 # Accuracy (max angle error per variant) against the exact reference of src/validation.

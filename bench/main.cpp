@@ -14,6 +14,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 
 #include "accuracy.hpp"
@@ -25,6 +26,7 @@
 #include "options.hpp"
 #include "refract/engine.hpp"
 #include "refract/error.hpp"
+#include "refract/output_transaction.hpp"
 #include "report.hpp"
 #include "roofline.hpp"
 #include "stats.hpp"
@@ -244,6 +246,12 @@ int run(int argc, char** argv) {
   if (!options.probe_stage.empty()) return run_build_probe(options);
   set_huge_pages(options.huge_pages);
 
+  // --json FILE and --csv FILE: locked and checked now, written together at the end (one output
+  // transaction: both or neither, never a half-written file).
+  refract::io::OutputTransaction files;
+  std::optional<std::size_t> json_file, csv_file;
+  if (!options.json_path.empty()) json_file = files.add_file("--json", options.json_path);
+  if (!options.csv_path.empty()) csv_file = files.add_file("--csv", options.csv_path);
   Report report;
   const auto start = Clock::now();
   refract::Engine engine;
@@ -369,8 +377,9 @@ int run(int argc, char** argv) {
   print_targets(report, options);
   meta["total_seconds"] = seconds_since(start);
   std::printf("\ntotal %.1f s\n", seconds_since(start));
-  if (!options.json_path.empty()) report.write_json(options.json_path);
-  if (!options.csv_path.empty()) report.write_csv(options.csv_path);
+  if (json_file) files.write_file(*json_file, report.json_text());
+  if (csv_file) files.write_file(*csv_file, report.csv_text());
+  files.commit();
   return 0;
 }
 

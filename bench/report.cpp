@@ -2,18 +2,12 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace refract_bench {
 
 namespace {
-
-std::ofstream open_for_writing(const std::string& path) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot open '" + path + "' for writing");
-  return out;
-}
 
 std::string csv_cell(const Record& value) {
   if (value.is_null()) return "";
@@ -36,22 +30,20 @@ std::string csv_cell(const Record& value) {
 
 }  // namespace
 
-void Report::write_json(const std::string& path) const {
+std::string Report::json_text() const {
   Record doc;
   doc["meta"] = meta_;
   doc["records"] = records_;
-  std::ofstream out = open_for_writing(path);
-  out << doc.dump(1) << '\n';
-  if (!out) throw std::runtime_error("writing '" + path + "' failed");
+  return doc.dump(1) + '\n';
 }
 
-void Report::write_csv(const std::string& path) const {
+std::string Report::csv_text() const {
   std::vector<std::string> columns;
   for (const Record& r : records_)
     for (auto it = r.begin(); it != r.end(); ++it)
       if (std::find(columns.begin(), columns.end(), it.key()) == columns.end())
         columns.push_back(it.key());
-  std::ofstream out = open_for_writing(path);
+  std::ostringstream out;
   for (std::size_t c = 0; c < columns.size(); ++c) out << (c ? "," : "") << columns[c];
   out << '\n';
   for (const Record& r : records_) {
@@ -61,7 +53,7 @@ void Report::write_csv(const std::string& path) const {
     }
     out << '\n';
   }
-  if (!out) throw std::runtime_error("writing '" + path + "' failed");
+  return out.str();
 }
 
 Record throughput_record_skeleton(const std::string& kind) {

@@ -20,10 +20,11 @@ class Report {
   /// Run-wide facts (device, command line, roofline, ...), written with the records.
   Record& meta() { return meta_; }
 
-  /// {"meta": {...}, "records": [...]}. Throws std::runtime_error naming the file on failure.
-  void write_json(const std::string& path) const;
-  /// One row per record; the columns are the union of all records' fields, in first-seen order.
-  void write_csv(const std::string& path) const;
+  /// {"meta": {...}, "records": [...]}, the text of --json FILE.
+  std::string json_text() const;
+  /// One row per record; the columns are the union of all records' fields, in first-seen order:
+  /// the text of --csv FILE.
+  std::string csv_text() const;
 
  private:
   Record meta_ = Record::object();

@@ -15,7 +15,7 @@ target_compile_definitions(refract_render_pipeline
                            PRIVATE REFRACT_RENDER_SCENE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")
 
 add_executable(refract-render render.cpp)
-target_link_libraries(refract-render PRIVATE refract_render_pipeline CLI11::CLI11)
+target_link_libraries(refract-render PRIVATE refract_render_pipeline refract_io CLI11::CLI11)
 
 add_executable(refract-bench-bounces bench_bounces.cpp)
 target_link_libraries(refract-bench-bounces PRIVATE refract_render_pipeline CLI11::CLI11)

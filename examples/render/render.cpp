@@ -23,6 +23,7 @@
 
 #include "pipeline.hpp"
 #include "refract/error.hpp"
+#include "refract/output_transaction.hpp"
 #include "refract/scene.hpp"
 
 using namespace refract;
@@ -34,6 +35,7 @@ struct Options {
   std::string scene = "glass-sphere";
   std::string scene_file;  // default: scenes/<scene>.json
   std::string out;
+  std::string write_to;  // out's temporary (the output transaction's), renamed into place
   int width = 480, height = 360, spp = 4, bounces = 6, split = 2;
   float exposure = 1.0f;
   std::uint32_t seed = 1;
@@ -109,7 +111,7 @@ int run_glass_sphere(Engine& engine, const Options& o) {
   const auto t0 = std::chrono::steady_clock::now();
   Pipeline p(engine, tracer, world, camera_ray_count(o));
   const std::vector<cl_float4> radiance = render_camera(p, o);
-  write_png(o.out, o.width, o.height, tonemap(radiance, 1.0f / float(o.spp), o.exposure));
+  write_png(o.write_to, o.width, o.height, tonemap(radiance, 1.0f / float(o.spp), o.exposure));
   std::printf("%s: %dx%d, %d spp, split %d, %d bounces, %.2f s\n", o.out.c_str(), o.width, o.height,
               o.spp, o.split, o.bounces, seconds_since(t0));
   return 0;
@@ -194,7 +196,7 @@ int run_prism(Engine& engine, const Options& o) {
   cam.upload_lightmap_rgb(rgb);
   cam.fill_wavelength(float(materials::d_line_nm));
   const std::vector<cl_float4> radiance = render_camera(cam, o);
-  write_png(o.out, o.width, o.height, tonemap(radiance, 1.0f / float(o.spp), o.exposure));
+  write_png(o.write_to, o.width, o.height, tonemap(radiance, 1.0f / float(o.spp), o.exposure));
   std::printf("%s: %dx%d, %d spp, split %d, %d bounces, %zu light rays, %.2f s\n", o.out.c_str(),
               o.width, o.height, o.spp, o.split, o.bounces,
               o.light_rays * std::size_t(o.light_passes), seconds_since(t0));
@@ -264,7 +266,7 @@ int run_rainbow(Engine& engine, const Options& o) {
   const double primary = peak_in(133.5, 145), secondary = peak_in(122, 133.5);
   const double theory1 = descartes_deviation_deg(n, 1), theory2 = descartes_deviation_deg(n, 2);
 
-  std::ofstream csv(o.out);
+  std::ofstream csv(o.write_to);
   if (!csv) throw Error("cannot open '" + o.out + "' for writing");
   csv << "# refract-render rainbow: power scattered by a water droplet per degree of deviation\n"
       << "# n_water=" << n << " wavelength_nm=" << effects::fixed_wavelength_nm(sc)
@@ -277,6 +279,8 @@ int run_rainbow(Engine& engine, const Options& o) {
     for (std::uint32_t s = 0; s < slots; ++s) csv << ',' << hist[s][std::size_t(b)] * norm;
     csv << ',' << total(b) << '\n';
   }
+  csv.close();
+  if (!csv) throw Error("cannot write '" + o.out + "'");
   std::printf("%s: %zu rays, %.2f s\n", o.out.c_str(), o.rays * std::size_t(o.passes),
               seconds_since(t0));
   std::printf("water n = %.6f at %.2f nm\n", n, effects::fixed_wavelength_nm(sc));
@@ -338,11 +342,17 @@ int main(int argc, char** argv) {
     o.scene_file = (scene_directory() / file).string();
   }
   try {
+    // --out is written to a temporary beside it and renamed into place once the run succeeded
+    // (refract/output_transaction.hpp): never a half-written image.
+    refract::io::OutputTransaction out;
+    o.write_to = out.staging_file(out.add_file("--out", o.out));
     Engine engine;
     std::fprintf(stderr, "device: %s\n", engine.device().describe().c_str());
-    if (o.scene == "glass-sphere") return run_glass_sphere(engine, o);
-    if (o.scene == "prism") return run_prism(engine, o);
-    return run_rainbow(engine, o);
+    const int code = o.scene == "glass-sphere" ? run_glass_sphere(engine, o)
+                     : o.scene == "prism"      ? run_prism(engine, o)
+                                               : run_rainbow(engine, o);
+    if (code == 0) out.commit();
+    return code;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "\nrefract-render: error: %s\n", e.what());
     return 2;

@@ -13,6 +13,7 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -20,10 +21,14 @@
 
 #include "common.hpp"
 #include "refract/hard_cases.hpp"
+#include "refract/output_transaction.hpp"
 
 namespace refract::cli {
 
 namespace {
+
+/// The largest --rays-per-batch: 2^24 rays, a few hundred MB of arrays.
+constexpr std::size_t max_rays_per_batch = std::size_t{1} << 24;
 
 struct AccuracyArgs {
   std::size_t rays_per_batch = 256;
@@ -67,46 +72,6 @@ nlohmann::json row_json(const accuracy::Row& r) {
   return j;
 }
 
-/// Files that appear together or not at all (--out-json and --out-csv of one run): each is
-/// written whole to a temporary beside it, and all are renamed into place at the end; a failure
-/// leaves neither a temporary nor a partial set behind.
-class TextFiles {
- public:
-  TextFiles() = default;
-  TextFiles(const TextFiles&) = delete;
-  TextFiles& operator=(const TextFiles&) = delete;
-  ~TextFiles() {
-    std::error_code ignored;
-    for (const auto& [tmp, target] : staged_) std::filesystem::remove(tmp, ignored);
-  }
-  void stage(const std::filesystem::path& path, const std::string& text) {
-    std::filesystem::path tmp = path;
-    tmp += ".tmp-" + std::to_string(::getpid());
-    staged_.emplace_back(tmp, path);
-    std::ofstream out(tmp, std::ios::binary);
-    out << text;
-    out.flush();
-    if (!out) throw std::runtime_error("cannot write " + path.string());
-  }
-  void commit() {
-    std::vector<std::filesystem::path> done;
-    for (const auto& [tmp, target] : staged_) {
-      std::error_code ec;
-      std::filesystem::rename(tmp, target, ec);
-      if (ec) {
-        std::error_code ignored;
-        for (const auto& d : done) std::filesystem::remove(d, ignored);
-        throw std::runtime_error("cannot write " + target.string() + ": " + ec.message());
-      }
-      done.push_back(target);
-    }
-    staged_.clear();
-  }
-
- private:
-  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> staged_;
-};
-
 template <class T, class Parse>
 std::vector<T> select(const std::vector<std::string>& names, Parse parse, const char* flag,
                       const char* what, const std::vector<std::string>& choices) {
@@ -126,6 +91,11 @@ int run_accuracy(const AccuracyArgs& a) {
     if (std::find(known.begin(), known.end(), f) == known.end())
       throw UsageError("--families: " + unknown_choice("family", f, known));
   if (a.rays_per_batch == 0) throw UsageError("--rays-per-batch must be at least 1");
+  // Each batch holds a few arrays of 3 doubles per ray and the exact reference's state: beyond
+  // this the sizes wrap or cannot be allocated (2^61 wrapped to a batch of 0 rays).
+  if (a.rays_per_batch > max_rays_per_batch)
+    throw UsageError("--rays-per-batch " + std::to_string(a.rays_per_batch) + ": at most " +
+                     std::to_string(max_rays_per_batch) + " (2^24) rays per batch");
   if (a.json && a.csv)
     throw UsageError(
         "--json and --csv both choose the format of stdout: give one (and "
@@ -144,6 +114,11 @@ int run_accuracy(const AccuracyArgs& a) {
     if (in(methods, v.method) && in(forms, v.form) && in(precisions, v.precision))
       variants.push_back(v);
   }
+  // The files are locked and checked (a directory given as FILE is refused) before the run.
+  io::OutputTransaction files;
+  std::optional<std::size_t> json_file, csv_file;
+  if (!a.json_file.empty()) json_file = files.add_file("--out-json", a.json_file);
+  if (!a.csv_file.empty()) csv_file = files.add_file("--out-csv", a.csv_file);
   Engine engine;
   if (!a.quiet) std::cerr << "refract: device: " << engine.device().describe() << "\n";
   accuracy::Options o;
@@ -191,16 +166,15 @@ int run_accuracy(const AccuracyArgs& a) {
                               {"rays_per_batch", a.rays_per_batch},
                               {"seed", a.seed},
                               {"rows", records}};
-  TextFiles files;
-  if (!a.json_file.empty()) files.stage(a.json_file, doc.dump(1) + "\n");
-  if (!a.csv_file.empty()) files.stage(a.csv_file, csv.str());
+  // Both files or neither, then stdout.
+  if (json_file) files.write_file(*json_file, doc.dump(1) + "\n");
+  if (csv_file) files.write_file(*csv_file, csv.str());
   files.commit();
-  if (a.json)
-    std::cout << doc.dump(1) << '\n';
-  else if (a.csv)
-    std::cout << csv.str();
-  else
-    std::cout << table.str();
+  const std::string written = json_file && csv_file ? "--out-json and --out-csv"
+                              : json_file           ? "--out-json"
+                              : csv_file            ? "--out-csv"
+                                                    : "";
+  write_stdout(a.json ? doc.dump(1) + '\n' : a.csv ? csv.str() : table.str(), written);
   return exit_success;
 }
 
@@ -214,7 +188,9 @@ void add_accuracy_command(CLI::App& app) {
       "refraction of the rounded inputs");
   sub->add_option("--rays-per-batch", args->rays_per_batch, "Rays in each batch of a family")
       ->capture_default_str();
-  sub->add_option("--seed", args->seed, "Seed of the hard-case generators")->capture_default_str();
+  sub->add_option("--seed", args->seed, "Seed of the hard-case generators")
+      ->capture_default_str()
+      ->check(seed_validator());
   auto list = [&](const char* name, std::vector<std::string>& into, const std::string& help) {
     return sub->add_option(name, into, help + "; comma-separated (or space-separated)")
         ->delimiter(',')

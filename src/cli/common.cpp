@@ -1,11 +1,17 @@
 #include "common.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <charconv>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
+#include <limits>
 #include <new>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -15,6 +21,7 @@
 #include "refract/conventions.hpp"
 #include "refract/error.hpp"
 #include "refract/npy.hpp"
+#include "refract/output_transaction.hpp"
 
 namespace refract::cli {
 
@@ -83,6 +90,76 @@ std::string format_number(double v) {
   if (ec == std::errc{}) return std::string(text, end);
   std::snprintf(text, sizeof text, "%g", v);
   return text;
+}
+
+CLI::Validator seed_validator() {
+  return CLI::Validator(
+      [](std::string& value) -> std::string {
+        std::uint64_t seed = 0;
+        const char* end = value.data() + value.size();
+        const auto [ptr, ec] = std::from_chars(value.data(), end, seed);
+        const bool digits =
+            !value.empty() && value.find_first_not_of("0123456789") == std::string::npos;
+        if (!digits || ec != std::errc{} || ptr != end)
+          return "--seed " + printable(value) + ": a seed is a whole number from 0 to " +
+                 std::to_string(std::numeric_limits<std::uint64_t>::max()) + " (2^64-1)";
+        return {};
+      },
+      "SEED");
+}
+
+void write_stdout(std::string_view text, std::string_view written) {
+  std::cout.flush();
+  while (!text.empty()) {
+    const ssize_t n = ::write(STDOUT_FILENO, text.data(), text.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : EIO;
+      throw std::runtime_error("cannot write to stdout: " + std::string(std::strerror(err)) +
+                               (written.empty() ? std::string()
+                                                : "; " + std::string(written) +
+                                                      " had been written completely before it"));
+    }
+    text.remove_prefix(static_cast<std::size_t>(n));
+  }
+}
+
+void require_utf8(std::string_view flag, const std::string& value) {
+  try {
+    (void)nlohmann::json(value).dump();
+  } catch (const nlohmann::json::type_error&) {
+    throw UsageError(std::string(flag) + " '" + printable(value) +
+                     "' is not valid UTF-8 and cannot be given in JSON output; rename it or "
+                     "leave out --json");
+  }
+}
+
+std::string printable(std::string_view text) {
+  std::string out;
+  for (std::size_t k = 0; k < text.size(); ++k) {
+    const auto c = static_cast<unsigned char>(text[k]);
+    // A valid UTF-8 sequence of 2-4 bytes passes as it is; anything else that is not printable
+    // ASCII is escaped.
+    std::size_t len = c >= 0xf0 && c < 0xf5 ? 4 : c >= 0xe0 ? 3 : c >= 0xc2 && c < 0xe0 ? 2 : 0;
+    if (c >= 0x80 && len > 0 && k + len <= text.size()) {
+      bool ok = true;
+      for (std::size_t j = 1; j < len; ++j)
+        ok = ok && (static_cast<unsigned char>(text[k + j]) & 0xc0) == 0x80;
+      if (ok) {
+        out.append(text.substr(k, len));
+        k += len - 1;
+        continue;
+      }
+    }
+    if (c >= 0x20 && c < 0x7f) {
+      out += static_cast<char>(c);
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+    }
+  }
+  return out;
 }
 
 std::string join(const std::vector<std::string>& items, std::string_view separator) {
@@ -193,6 +270,8 @@ int run_guarded(const std::function<int()>& body) {
     return fail(exit_usage_error, with_flag_names(e.what()));
   } catch (const Error& e) {
     return fail(exit_runtime_error, with_flag_names(e.what()));
+  } catch (const io::OutputError& e) {
+    return fail(e.usage() ? exit_usage_error : exit_runtime_error, e.what());
   } catch (const npy::Error& e) {
     // Reading errors are turned into UsageError where the inputs are read; one that gets here
     // happened while writing the outputs.
@@ -205,8 +284,17 @@ int run_guarded(const std::function<int()>& body) {
 }
 
 void run_subcommand(const std::function<int()>& body) {
-  const int code = run_guarded(body);
+  int code = run_guarded(body);
+  // stdout is the command's result: a closed pipe (SIGPIPE is ignored, see main.cpp) or a full
+  // disk is a failure, not exit 0. Files the command wrote were committed before stdout.
   std::cout.flush();
+  errno = 0;
+  if (std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout) {
+    const int err = errno;
+    if (code == exit_success)
+      code = fail(exit_runtime_error, std::string("cannot write to stdout: ") +
+                                          (err ? std::strerror(err) : "write error"));
+  }
   if (code != exit_success) throw CLI::RuntimeError(code);
 }
 

@@ -59,6 +59,22 @@ std::string format_bytes(std::uint64_t bytes);
 /// "-5"), never a fixed-point expansion of hundreds of digits.
 std::string format_number(double v);
 
+/// --seed: a whole number 0 to 2^64-1, spelled in decimal digits. CLI11 alone reads "-1",
+/// "18446744073709551616" and "1e23" as 2^64-1.
+CLI::Validator seed_validator();
+
+/// Writes `text` to stdout at once (after std::cout's pending text); a closed pipe or a full
+/// disk throws a runtime error (exit 1) with the system's reason, naming `written` (what the
+/// command committed before) where given.
+void write_stdout(std::string_view text, std::string_view written = {});
+
+/// Throws UsageError unless `value` (of `flag`) is valid UTF-8, which JSON output needs.
+void require_utf8(std::string_view flag, const std::string& value);
+
+/// `text` with control bytes (ESC, CR, ...) and bytes that are not UTF-8 written as \xNN:
+/// what a message may echo from a file without driving the terminal.
+std::string printable(std::string_view text);
+
 /// "a, b, c": a list of choices for a message.
 std::string join(const std::vector<std::string>& items, std::string_view separator = ", ");
 

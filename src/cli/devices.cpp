@@ -96,7 +96,8 @@ int run_devices(const DevicesOptions& options) {
                 << ", global memory: " << format_bytes(d.global_memory_bytes)
                 << ", compute units: " << d.compute_units << '\n';
       if (i == default_index && selected_index && *selected_index != default_index)
-        std::cout << "      (default, but REFRACT_DEVICE_TYPE/REFRACT_PLATFORM/REFRACT_DEVICE select another)\n";
+        std::cout << "      (default, but REFRACT_DEVICE_TYPE/REFRACT_PLATFORM/REFRACT_DEVICE "
+                     "select another)\n";
     }
   }
   if (!selection_error.empty())
@@ -115,7 +116,8 @@ void add_devices_command(CLI::App& app) {
       "'*' marks the default device (the first CPU device); '>' the one REFRACT_DEVICE_TYPE "
       "(cpu, gpu, accelerator, default, all), REFRACT_PLATFORM and REFRACT_DEVICE select (each "
       "an index, a case-insensitive name substring or, for the platform, a vendor alias such as "
-      "pocl, intel, nvidia, amd), where that is another. Exit code 1 when no OpenCL platform is installed.");
+      "pocl, intel, nvidia, amd), where that is another. Exit code 1 when no OpenCL platform is "
+      "installed.");
   sub->add_flag("--json", options->json, "Print the list as one JSON object");
   sub->callback([options] { run_subcommand([&] { return run_devices(*options); }); });
 }

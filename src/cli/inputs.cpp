@@ -93,8 +93,8 @@ std::string descr_name(std::string_view descr) {
   for (const ElemInfo& e : kElems)
     if (type == e.type) return std::string(e.name);
   for (const auto& [t, name] : others)
-    if (type.starts_with(t)) return std::string(name) + " ('" + std::string(descr) + "')";
-  return "'" + std::string(descr) + "'";
+    if (type.starts_with(t)) return std::string(name) + " ('" + printable(descr) + "')";
+  return "'" + printable(descr) + "'";
 }
 
 /// "float16, float32 or float64".
@@ -227,6 +227,9 @@ Loaded load(const std::string& file, const char* flag, const std::vector<Elem>& 
     if (std::find(accepted.begin(), accepted.end(), e) == accepted.end())
       refuse_type(file, flag, std::string(info(e).name), accepted);
   };
+  // A named pipe or device is refused before anything opens it (open() of a FIFO blocks).
+  if (const std::string kind = npy::not_regular(file); !kind.empty())
+    throw UsageError(where(file, flag) + ": is " + kind + ", not a regular .npy file");
   try {
     npy::Array a = npy::read(file, flag);
     accept(from_npy(a.dtype));

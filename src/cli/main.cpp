@@ -1,6 +1,7 @@
 // refract: the command line. Only dispatches; each subcommand lives in its own file and registers
 // itself (src/cli/<name>.cpp, add_<name>_command in common.hpp). Exit codes: see common.hpp.
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdlib>
 #include <iostream>
 #include <string>
@@ -108,10 +109,14 @@ int report_parse_error(CLI::App& app, const CLI::ParseError& e,
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A closed stdout (`refract trace ... | head -1`) is reported as an error with exit 1
+  // (run_subcommand) instead of killing the process by SIGPIPE part-way through its output.
+  std::signal(SIGPIPE, SIG_IGN);
   CLI::App app(
       "refract: refraction of ray batches through one interface with OpenCL (Heckbert's, "
       "Whitted's and the third formula of Heckbert's note). The device is chosen by "
-      "REFRACT_DEVICE_TYPE (cpu, gpu, accelerator, default, all), REFRACT_PLATFORM / REFRACT_DEVICE "
+      "REFRACT_DEVICE_TYPE (cpu, gpu, accelerator, default, all), REFRACT_PLATFORM / "
+      "REFRACT_DEVICE "
       "(index, name substring or vendor alias), default the first CPU device.",
       "refract");
   app.set_version_flag("--version", "refract " REFRACT_VERSION,

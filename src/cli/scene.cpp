@@ -44,6 +44,9 @@ std::string text(const nlohmann::ordered_json& v) {
 
 int run_explain(const ExplainOptions& options) {
   // A bad file throws scene::SceneError, an ArgumentError: run_guarded prints it, exit 2.
+  // The file name goes into the JSON: one that is not UTF-8 is the command line's fault (exit 2),
+  // found before the file is read.
+  if (options.json) require_utf8("scene explain", options.file);
   const scene::Scene s = scene::parse_file(options.file);
   const effects::Explained x = effects::analyse(s);
   const auto vals = values(x);

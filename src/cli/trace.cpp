@@ -230,7 +230,9 @@ void add_trace_command(CLI::App& app) {
           ->check(ray_count_validator());
   incident->excludes(generate);
   normal->excludes(generate);
-  sub->add_option("--seed", args->seed, "Seed of --generate (default 1)")->needs(generate);
+  sub->add_option("--seed", args->seed, "Seed of --generate (default 1)")
+      ->needs(generate)
+      ->check(seed_validator());
   sub->add_flag("--json", args->json, "Print the summary as one JSON object instead of text");
   sub->add_flag("--quiet", args->quiet,
                 "Nothing on stderr but errors and warnings: no device line, no effect lines, no "

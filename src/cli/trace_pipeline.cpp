@@ -9,9 +9,10 @@
 // packed (n,3) arrays, the files' one shape.
 //
 // Nothing is written unless everything succeeded: the flags, the scene, the rays and every
-// per-ray array are checked before DIR is created; the outputs are staged in one
-// npy::OutputTransaction and committed last; a DIR this run created is removed again if the run
-// fails after creating it.
+// per-ray array are checked before DIR is touched; then DIR is locked and the outputs and
+// summary.json are written into a fresh temporary directory beside it, made visible in one
+// rename (io::OutputTransaction, refract/output_transaction.hpp) before the summary goes to
+// stdout.
 #include "trace_pipeline.hpp"
 
 #include <unistd.h>
@@ -46,6 +47,7 @@
 #include "refract/layout.hpp"
 #include "refract/materials.hpp"
 #include "refract/npy.hpp"
+#include "refract/output_transaction.hpp"
 #include "refract/outputs.hpp"
 #include "refract/scene.hpp"
 #include "refract/scene_json.hpp"
@@ -87,27 +89,21 @@ void check_index(double eta, const std::string& flag) {
                      ": a refractive index must be finite and positive");
 }
 
-/// The directories between the nearest existing ancestor of `dir` and `dir` itself, outermost
-/// first: what creating `dir` will create. Throws UsageError where `dir` cannot be an output
-/// directory (it or an ancestor is a file, or the ancestor is not writable).
-std::vector<fs::path> directories_to_create(const fs::path& dir) {
-  if (dir.empty()) throw UsageError("--out is empty: give the output directory");
-  const fs::path absolute = fs::absolute(dir).lexically_normal();
-  std::vector<fs::path> missing;
-  fs::path existing = absolute;
-  std::error_code ec;
-  while (!fs::exists(existing, ec)) {
-    missing.insert(missing.begin(), existing);
-    if (!existing.has_relative_path()) break;
-    existing = existing.parent_path();
+/// A file scene's constant indices go to a float tier's kernel as float: one that does not
+/// survive the conversion (1e-320, 1e39) is named by file and key here, before the device is
+/// opened (the library's message can name only eta1/eta2).
+void check_float_indices(const TraceArgs& args, const scene::Scene& s, const Setup& setup) {
+  if (needs_fp64(setup.precision)) return;
+  for (const auto& [name, m] : s.materials) {
+    if (!m.is_constant()) continue;
+    const double n = m.index(materials::d_line_nm);
+    const float f = static_cast<float>(n);
+    if (!std::isfinite(f) || !(f > 0))
+      throw UsageError("--scene " + printable(args.scene_file) + ": /materials/" + name +
+                       ": index " + format_number(n) + " is outside float's range, which " +
+                       "--precision " + args.precision +
+                       " passes the indices in; --precision mixed and double take doubles");
   }
-  if (!fs::is_directory(existing, ec))
-    throw UsageError("--out " + dir.string() + ": " + existing.string() +
-                     " exists and is not a directory");
-  if (::access(existing.c_str(), W_OK | X_OK) != 0)
-    throw UsageError("--out " + dir.string() + ": directory " + existing.string() +
-                     " is not writable");
-  return missing;
 }
 
 /// --outputs "a,b,c": each an output of refract::output_table, at most once.
@@ -715,39 +711,47 @@ Sanity sanity_figures(const Rays<Real>& rays, const Results<Real>& r,
 
 // ---- The output writer ----
 
+/// Every file name refract trace writes in DIR, of any run: what the next run replaces.
+std::set<std::string> own_file_names() {
+  std::set<std::string> names = {"incident.npy", "normal.npy", "wavelength.npy", "summary.json"};
+  for (const auto& row : output_table) names.insert(std::string(row.name) + ".npy");
+  return names;
+}
+
+/// The input files of the run: those inside DIR are carried over into the new DIR (an --incident
+/// DIR/incident.npy of an earlier --generate run stays beside the outputs traced from it).
+std::vector<fs::path> input_files(const TraceArgs& args) {
+  std::vector<fs::path> files;
+  for (const auto& [given, file] : {std::pair{args.has_incident, args.incident_file},
+                                    {args.has_incident, args.normal_file},
+                                    {args.has_wavelength, args.wavelength_file},
+                                    {args.has_interface, args.interface_file},
+                                    {args.has_scene, args.scene_file}})
+    if (given) files.push_back(fs::absolute(file));
+  return files;
+}
+
+/// Writes the outputs into the transaction's fresh directory `staging` (not yet visible).
 template <class Real>
-void write_outputs(const TraceArgs& args, const Rays<Real>& rays, const Results<Real>& r,
-                   const std::vector<Real>* generated_wavelength) {
-  const fs::path dir(args.out_dir);
-  const std::vector<fs::path> created = directories_to_create(dir);
-  try {
-    fs::create_directories(dir);
-    const std::size_t n = rays.count();
-    npy::OutputTransaction outputs;
-    if (args.has_generate) {
-      outputs.stage<Real>(dir / "incident.npy", {n, 3}, std::span<const Real>(rays.incident));
-      outputs.stage<Real>(dir / "normal.npy", {n, 3}, std::span<const Real>(rays.normal));
-      if (generated_wavelength)
-        outputs.stage<Real>(dir / "wavelength.npy", {n},
-                            std::span<const Real>(*generated_wavelength));
-    }
-    for (const auto& row : output_table) {
-      if (!r.wanted.has(row.id)) continue;
-      const fs::path file = dir / (std::string(row.name) + ".npy");
-      if (row.kind == ElementKind::byte)
-        outputs.stage<std::uint8_t>(file, {n}, std::span<const std::uint8_t>(r.bytes[row.id]));
-      else if (values_per_ray(row.kind) == 3)
-        outputs.stage<Real>(file, {n, 3}, std::span<const Real>(r.reals[row.id]));
-      else
-        outputs.stage<Real>(file, {n}, std::span<const Real>(r.reals[row.id]));
-    }
-    outputs.commit();
-  } catch (...) {
-    // The transaction has removed its files; what remains of the directories this run made is
-    // empty and is removed innermost first. Never recursive: nothing but ours may go.
-    std::error_code ignored;
-    for (auto it = created.rbegin(); it != created.rend(); ++it) fs::remove(*it, ignored);
-    throw;
+void write_outputs(const fs::path& staging, const Rays<Real>& rays, const Results<Real>& r,
+                   bool generated, const std::vector<Real>* generated_wavelength) {
+  const std::size_t n = rays.count();
+  if (generated) {
+    npy::write<Real>(staging / "incident.npy", {n, 3}, std::span<const Real>(rays.incident));
+    npy::write<Real>(staging / "normal.npy", {n, 3}, std::span<const Real>(rays.normal));
+    if (generated_wavelength)
+      npy::write<Real>(staging / "wavelength.npy", {n},
+                       std::span<const Real>(*generated_wavelength));
+  }
+  for (const auto& row : output_table) {
+    if (!r.wanted.has(row.id)) continue;
+    const fs::path file = staging / (std::string(row.name) + ".npy");
+    if (row.kind == ElementKind::byte)
+      npy::write<std::uint8_t>(file, {n}, std::span<const std::uint8_t>(r.bytes[row.id]));
+    else if (values_per_ray(row.kind) == 3)
+      npy::write<Real>(file, {n, 3}, std::span<const Real>(r.reals[row.id]));
+    else
+      npy::write<Real>(file, {n}, std::span<const Real>(r.reals[row.id]));
   }
 }
 
@@ -858,8 +862,8 @@ std::string inputs_line(const TraceArgs& args, const RaySource& source, Layout l
   return line;
 }
 
-void print_summary(const nlohmann::json& j, const Sanity& s, const SceneTracer& tracer,
-                   double unit_roundoff, const std::string& inputs) {
+void print_summary(std::ostream& out, const nlohmann::json& j, const Sanity& s,
+                   const SceneTracer& tracer, double unit_roundoff, const std::string& inputs) {
   auto figure = [&](const char* key, const std::string& why) -> std::string {
     if (j[key].is_null()) return "n/a (" + why + ")";
     const double v = j[key].get<double>();
@@ -883,40 +887,39 @@ void print_summary(const nlohmann::json& j, const Sanity& s, const SceneTracer& 
                   : "per ray (dispersion table, max error " + sci(tracer.table_max_error()) + ")";
   }
   // The device is named once, on stderr (and in --json).
-  std::cout << "rays:       " << j["rays"].get<std::size_t>() << '\n'
-            << "inputs:     " << inputs << '\n'
-            << "scene:      " << j["scene"].get<std::string>() << '\n'
-            << "method:     " << j["method"].get<std::string>()
-            << ", form: " << j["form"].get<std::string>()
-            << ", precision: " << j["precision"].get<std::string>() << ", indices: " << indices
-            << '\n'
-            << "outputs:    " << outputs << '\n';
+  out << "rays:       " << j["rays"].get<std::size_t>() << '\n'
+      << "inputs:     " << inputs << '\n'
+      << "scene:      " << j["scene"].get<std::string>() << '\n'
+      << "method:     " << j["method"].get<std::string>()
+      << ", form: " << j["form"].get<std::string>()
+      << ", precision: " << j["precision"].get<std::string>() << ", indices: " << indices << '\n'
+      << "outputs:    " << outputs << '\n';
   if (s.refracted)
-    std::cout << "status:     " << *s.refracted << " refracted, " << *s.total_internal_reflection
-              << " total internal reflection, " << *s.invalid_input << " invalid input\n";
+    out << "status:     " << *s.refracted << " refracted, " << *s.total_internal_reflection
+        << " total internal reflection, " << *s.invalid_input << " invalid input\n";
   else
-    std::cout << "status:     n/a (" << s.why_no_figures << ")\n";
+    out << "status:     n/a (" << s.why_no_figures << ")\n";
   const double first = j["trace_seconds"].get<double>();
-  std::cout << "trace:      ";
+  out << "trace:      ";
   if (!j["warm_trace_seconds"].is_null())
-    std::cout << mrays("mrays_per_second") << " Mrays/s steady state (warm second call, "
-              << sci(j["warm_trace_seconds"].get<double>()) << " s); first call "
-              << mrays("first_call_mrays_per_second") << " Mrays/s, " << sci(first)
-              << " s (includes PoCL compiling the work-group function for this size)";
+    out << mrays("mrays_per_second") << " Mrays/s steady state (warm second call, "
+        << sci(j["warm_trace_seconds"].get<double>()) << " s); first call "
+        << mrays("first_call_mrays_per_second") << " Mrays/s, " << sci(first)
+        << " s (includes PoCL compiling the work-group function for this size)";
   else
-    std::cout << mrays("mrays_per_second") << " Mrays/s in one call of " << sci(first)
-              << " s (first call, which includes PoCL compiling for this size; a batch over "
-                 "2^24 rays is not traced twice: refract-bench measures steady state)";
-  std::cout << "; kernel built before it in " << sci(j["build_seconds"].get<double>()) << " s\n"
-            << "max ||T| - 1| over refracted rays:          "
-            << figure("max_unit_length_error", s.why_no_figures) << '\n'
-            << "max Snell residual |T x N - eta (I x N)|:   "
-            << figure("max_snell_residual", s.why_no_snell) << '\n'
-            << "(u = " << sci(unit_roundoff) << ", unit roundoff of the stored results)\n";
+    out << mrays("mrays_per_second") << " Mrays/s in one call of " << sci(first)
+        << " s (first call, which includes PoCL compiling for this size; a batch over "
+           "2^24 rays is not traced twice: refract-bench measures steady state)";
+  out << "; kernel built before it in " << sci(j["build_seconds"].get<double>()) << " s\n"
+      << "max ||T| - 1| over refracted rays:          "
+      << figure("max_unit_length_error", s.why_no_figures) << '\n'
+      << "max Snell residual |T x N - eta (I x N)|:   "
+      << figure("max_snell_residual", s.why_no_snell) << '\n'
+      << "(u = " << sci(unit_roundoff) << ", unit roundoff of the stored results)\n";
   if (j["out"].is_null())
-    std::cout << "nothing written (no --out)\n";
+    out << "nothing written (no --out)\n";
   else
-    std::cout << "written to: " << j["out"].get<std::string>() << '\n';
+    out << "written to: " << j["out"].get<std::string>() << '\n';
 }
 
 // ---- The run ----
@@ -1006,12 +1009,23 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
                      std::to_string(s.interfaces.size()) +
                      " interfaces and each ray says which it meets (0 to " +
                      std::to_string(s.interfaces.size() - 1) + ")");
-  if (args.has_out) directories_to_create(args.out_dir);
+  // The output directory is locked and its fresh temporary made before the device is opened: a
+  // second writer of DIR, or a DIR that cannot be replaced, fails before any work.
+  io::OutputTransaction transaction;
+  fs::path staging;
+  if (args.json) {
+    // The summary's strings must encode as JSON: checked now, not after the trace.
+    require_utf8("--out", args.out_dir);
+    require_utf8("--scene", args.scene_file);
+  }
+  if (args.has_out)
+    staging = transaction.add_directory("--out", args.out_dir, own_file_names(), input_files(args));
   if (args.scene_flags() && !args.quiet) print_effects(s, analysis);
   if (w.given && !needs_wavelength)
     std::cerr << "refract: warning: --wavelength is not needed: " << analysis.reason("dispersion")
               << '\n';
 
+  if (args.has_scene) check_float_indices(args, s, setup);
   Engine engine;
   if (!args.quiet) std::cerr << "refract: device: " << engine.device().describe() << '\n';
   TraceOptions options;
@@ -1083,18 +1097,30 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
 
   reject_non_finite(r, args, setup);
   const Sanity sanity = sanity_figures(rays, r, tracer.fixed_indices());
-  if (args.has_out) write_outputs(args, rays, r, w.generated ? &wavelength : nullptr);
 
   // The storage's rounding, or the layout's encoding where that is coarser.
   const double unit_roundoff =
       std::max<double>(std::numeric_limits<Real>::epsilon() / 2, info(layout).output_quantum);
   const nlohmann::json summary = summary_json(args, setup, engine.device(), tracer, n, time, sanity,
                                               unit_roundoff, source, layout, w);
+  // Everything is produced before anything is made visible: the summary for stdout (whose JSON
+  // cannot fail to encode: its strings were checked before the trace), the files and DIR's own
+  // summary.json (invalid UTF-8 in a path written as U+FFFD there).
+  std::ostringstream text;
   if (args.json)
-    std::cout << summary.dump() << '\n';
+    text << summary.dump() << '\n';
   else
-    print_summary(summary, sanity, tracer, unit_roundoff,
+    print_summary(text, summary, sanity, tracer, unit_roundoff,
                   inputs_line(args, source, layout, setup, w, s.wavelength_nm));
+  if (args.has_out) {
+    write_outputs(staging, rays, r, args.has_generate, w.generated ? &wavelength : nullptr);
+    io::OutputTransaction::write_new_file(
+        staging / "summary.json",
+        summary.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+    transaction.commit();
+  }
+  // Only now, on stdout; a failure to write it is reported by run_subcommand (exit 1).
+  write_stdout(text.str(), args.has_out ? "--out " + args.out_dir : std::string());
   return exit_success;
 }
 

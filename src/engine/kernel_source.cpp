@@ -3,6 +3,8 @@
 // uses (as CLBlast picks its kernel variants) rather than selected by build macros.
 #include "refract/kernel_source.hpp"
 
+#include <sys/stat.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -42,6 +44,12 @@ std::string lane_set(int lanes, std::initializer_list<std::string_view> more = {
 }
 
 std::string read_file(const std::filesystem::path& path, bool& found) {
+  // A named pipe or device in the folder would block open() (or never end): refused unopened.
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+    throw Error("kernel file " + path.string() + " (REFRACT_KERNEL_DIR) is not a regular file" +
+                (S_ISFIFO(st.st_mode) ? " but a named pipe" : "") +
+                "; unset REFRACT_KERNEL_DIR to use the kernels embedded in the library");
   std::ifstream in(path, std::ios::binary);
   found = static_cast<bool>(in);
   if (!found) return {};

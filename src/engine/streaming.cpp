@@ -74,6 +74,8 @@ std::filesystem::path cache_file(const DeviceInfo& d) {
 
 /// The calibration in the cache file, if the file is there, whole and of this device.
 bool read_cache(const std::filesystem::path& file, const DeviceInfo& d, StreamingCalibration& out) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) return false;  // a FIFO would block open()
   std::ifstream in(file);
   if (!in) return false;
   std::string line;

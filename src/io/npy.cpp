@@ -1,11 +1,13 @@
 #include "refract/npy.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <array>
 #include <atomic>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -51,8 +53,21 @@ const DTypeInfo& info(DType d) {
   throw std::logic_error("refract::npy: DType value out of range");
 }
 
+/// 's' in quotes, every byte outside printable ASCII as \\xNN: a header's strings are the file's
+/// and must not reach a terminal raw (an ESC would drive it).
 std::string single_quoted(std::string_view s) {
-  return "'" + std::string(s) + "'";
+  std::string out = "'";
+  for (const char c : s) {
+    const auto b = static_cast<unsigned char>(c);
+    if (b >= 0x20 && b < 0x7f) {
+      out += c;
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", b);
+      out += hex;
+    }
+  }
+  return out + "'";
 }
 
 std::string supported_list() {
@@ -503,10 +518,24 @@ std::string format_shape(std::span<const std::size_t> shape) {
   return s + ")";
 }
 
+std::string not_regular(const fs::path& file) {
+  struct stat st {};
+  if (::stat(file.c_str(), &st) != 0 || S_ISREG(st.st_mode)) return {};
+  if (S_ISFIFO(st.st_mode)) return "a named pipe (FIFO)";
+  if (S_ISCHR(st.st_mode)) return "a character device";
+  if (S_ISBLK(st.st_mode)) return "a block device";
+  if (S_ISSOCK(st.st_mode)) return "a socket";
+  if (S_ISDIR(st.st_mode)) return "a directory";
+  return "not a regular file";
+}
+
 Array read(const fs::path& file, std::string_view role) {
   std::error_code ec;
   if (!fs::exists(file, ec)) throw Error(file, role, "no such file");
   if (fs::is_directory(file, ec)) throw Error(file, role, "is a directory, not a .npy file");
+  // Before opening it: open() of a named pipe blocks until a writer comes, for ever.
+  if (const std::string kind = not_regular(file); !kind.empty())
+    throw Error(file, role, "is " + kind + ", not a regular .npy file");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw Error(file, role, "cannot open for reading: " + errno_text(errno));
   in.seekg(0, std::ios::end);

@@ -102,6 +102,10 @@ struct Array {
 /// "(2, 3)", "(5,)", "()": the spelling NumPy uses, for messages.
 std::string format_shape(std::span<const std::size_t> shape);
 
+/// What `file` is where it exists and is not a regular file ("a named pipe (FIFO)", "a
+/// character device", ...), else "". Readers call it before opening: opening a FIFO blocks.
+std::string not_regular(const std::filesystem::path& file);
+
 /// Reads a whole .npy file. Throws Error for an unreadable file, a malformed header, an
 /// unsupported dtype (big-endian, object, structured, complex, ...), fortran_order True, a
 /// scalar (shape ()), or a file size that differs from what the header implies.
