@@ -9,7 +9,8 @@
 # with the parsers' sources (src/io, src/scene) compiled again under
 # -fsanitize=fuzzer-no-link,address,undefined, so that coverage and the sanitizers see the parsers.
 
-set(REFRACT_FUZZ_TARGETS npy scene)
+# scene_tracer: the scene past the parser (effect analysis, the kernel's index table).
+set(REFRACT_FUZZ_TARGETS npy scene scene_tracer)
 
 if(REFRACT_BUILD_TESTS)
   foreach(target IN LISTS REFRACT_FUZZ_TARGETS)
@@ -34,6 +35,8 @@ if(REFRACT_BUILD_FUZZ)
   add_library(refract_core_fuzz STATIC ${PROJECT_SOURCE_DIR}/src/io/npy.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/scene.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/materials.cpp
+                                       ${PROJECT_SOURCE_DIR}/src/scene/effects.cpp
+                                       ${PROJECT_SOURCE_DIR}/src/scene/index_table.cpp
                                        ${PROJECT_SOURCE_DIR}/src/engine/conventions.cpp
                                        ${PROJECT_SOURCE_DIR}/src/engine/outputs.cpp)
   target_include_directories(refract_core_fuzz PUBLIC ${PROJECT_SOURCE_DIR}/include

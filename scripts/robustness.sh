@@ -5,6 +5,7 @@
 #      (build-asan, REFRACT_SANITIZE=address);
 #   2. ThreadSanitizer over the concurrency tests (build-tsan, REFRACT_SANITIZE=thread);
 #   3. libFuzzer on the .npy reader and the scene parser, REFRACT_FUZZ_SECONDS each (default 60),
+#      and on the scene tracer's path (scene -> effects -> index table) for a third of that,
 #      starting from fuzz/corpus/<target> (build-fuzz, clang).
 # The builds run one after the other: the sanitizer builds are heavy and CI has two cores.
 # Noise from the uninstrumented OpenCL runtime (PoCL, LLVM, the ICD loader) is suppressed by the
@@ -68,9 +69,12 @@ if wants fuzz; then
   if [[ -x /usr/bin/llvm-symbolizer-14 ]]; then export ASAN_SYMBOLIZER_PATH=/usr/bin/llvm-symbolizer-14; fi
   cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++-14 -DREFRACT_BUILD_FUZZ=ON \
     -DREFRACT_BUILD_TESTS=OFF -DREFRACT_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-  cmake --build build-fuzz --target fuzz_npy fuzz_scene -j"$jobs"
-  for target in npy scene; do
-    step "fuzz_$target: regressions, then ${fuzz_seconds} s from the corpus"
+  cmake --build build-fuzz --target fuzz_npy fuzz_scene fuzz_scene_tracer -j"$jobs"
+  for target in npy scene scene_tracer; do
+    seconds=$fuzz_seconds
+    [[ $target == scene_tracer ]] && seconds=$(((fuzz_seconds + 2) / 3))
+    dict=fuzz/${target%_tracer}.dict # the tracer's inputs are scenes too
+    step "fuzz_$target: regressions, then ${seconds} s from the corpus"
     # -runs=0: every input once, no mutation (a crash here is a regression).
     build-fuzz/fuzz/fuzz_$target -runs=0 fuzz/regressions/$target fuzz/corpus/$target 2>&1 |
       tail -n 1
@@ -81,8 +85,8 @@ if wants fuzz; then
     rm -rf "$work"
     mkdir -p "$work" build-fuzz/artifacts
     cp fuzz/corpus/$target/* "$work"/
-    build-fuzz/fuzz/fuzz_$target -max_total_time="$fuzz_seconds" -rss_limit_mb=2048 \
-      -timeout=10 -dict=fuzz/$target.dict -print_final_stats=1 \
+    build-fuzz/fuzz/fuzz_$target -max_total_time="$seconds" -rss_limit_mb=2048 \
+      -timeout=10 -dict="$dict" -print_final_stats=1 \
       -artifact_prefix=build-fuzz/artifacts/ "$work" >build-fuzz/fuzz_$target.log 2>&1 || {
       tail -n 60 build-fuzz/fuzz_$target.log
       echo "robustness: fuzz_$target failed; the input is in build-fuzz/artifacts/" >&2

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -33,6 +34,12 @@ using refract::TirPolicy;
 using DispersionModel = refract::Dispersion;
 
 /// One interface. N points into `outside`; `inside` is on the other side.
+/// The most interfaces a scene may hold, and the most materials it may define (its own; the
+/// catalogue's are always there). Beyond them parsing fails (SceneError): the tracer's index
+/// table grows with interfaces x 2 x samples (docs/scenes.md, "Limits").
+inline constexpr std::size_t max_interfaces = 1024;
+inline constexpr std::size_t max_materials = 256;
+
 struct Interface {
   std::string name, outside, inside;
 };

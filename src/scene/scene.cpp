@@ -1,9 +1,6 @@
 // Scene files: parsing with nlohmann-json and the checks shared with Builder. The file format is
 // docs/scenes.md; every error names the source, a JSON pointer and the field.
 #include "refract/scene.hpp"
-#include "refract/scene_json.hpp"
-
-#include "refract/outputs.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -17,6 +14,9 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+
+#include "refract/outputs.hpp"
+#include "refract/scene_json.hpp"
 
 namespace refract::scene {
 
@@ -253,6 +253,9 @@ Scene read_document(const json& doc, const Reader& r) {
 
   if (const json* m = r.optional(doc, "materials")) {
     r.object(*m, "/materials", "material name -> definition");
+    if (m->size() > max_materials)
+      r.fail("/materials", std::to_string(m->size()) + " materials: a scene defines at most " +
+                               std::to_string(max_materials));
     for (const auto& [name, value] : m->items()) {
       const std::string p = child("/materials", name);
       if (name.empty()) r.fail(p, "a material needs a non-empty name");
@@ -266,6 +269,11 @@ Scene read_document(const json& doc, const Reader& r) {
 
   const json& list = r.array(r.required(doc, "", "interfaces", "the list of interfaces"),
                              "/interfaces", "the list of interfaces");
+  // Bounded work: the tracer's index table holds every interface's two media (up to 4096
+  // samples each under dispersion "table"), so the count is capped before anything is built.
+  if (list.size() > max_interfaces)
+    r.fail("/interfaces", std::to_string(list.size()) + " interfaces: a scene holds at most " +
+                              std::to_string(max_interfaces));
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string p = child("/interfaces", i);
     const json& in = r.object(list[i], p, "an interface with name, outside and inside");
@@ -352,8 +360,8 @@ Scene finish(Scene s) {
   for (std::size_t i = 0; i < s.outputs.size(); ++i) {
     const std::string& o = s.outputs[i];
     if (!parse_output(o))
-      r.fail(child("/outputs", i), "unknown output '" + o + "'; expected one of: " +
-                                       std::string(output_names_list()));
+      r.fail(child("/outputs", i),
+             "unknown output '" + o + "'; expected one of: " + std::string(output_names_list()));
     for (std::size_t j = 0; j < i; ++j)
       if (s.outputs[j] == o)
         r.fail(child("/outputs", i),

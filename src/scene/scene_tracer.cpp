@@ -4,31 +4,15 @@
 #include "refract/scene_tracer.hpp"
 
 #include <algorithm>
+#include <map>
+#include <set>
 #include <string>
 #include <type_traits>
 
 #include "refract/error.hpp"
+#include "refract/index_table.hpp"
 
 namespace refract {
-
-namespace {
-
-// Kernel interface tables start with lo_nm, hi_nm, inv_step_nm, samples (see kernels/indices.cl).
-constexpr std::size_t kHeader = 4;
-// The dispersion table is sized so its interpolation error stays below this (float storage alone
-// is ~6e-8 for n < 2); the error achieved is reported by table_max_error().
-constexpr double kTableTarget = 2e-7;
-constexpr int kMaxTableSamples = 4096;
-
-void append_formula(std::vector<double>& t, const materials::DispersionFormula& f) {
-  t.push_back(f.kind);
-  t.push_back(f.terms);
-  t.push_back(f.a);
-  t.insert(t.end(), std::begin(f.b), std::end(f.b));
-  t.insert(t.end(), std::begin(f.c), std::end(f.c));
-}
-
-}  // namespace
 
 SceneTracer::SceneTracer(Engine& engine, scene::Scene scene, const TraceOptions& options)
     : SceneTracer(engine, std::move(scene), std::nullopt, options, false) {}
@@ -64,56 +48,14 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   needs_interface_index_ = fx.per_ray_interfaces;
   needs_wavelength_ = fx.dispersion != Dispersion::none;
 
-  // The indices: one pair as arguments, a constant pair per interface, or per-ray dispersion.
-  const double fixed_nm = effects::fixed_wavelength_nm(scene_);
-  std::vector<double> table;
-  auto material = [&](const std::string& name) -> const materials::Material& {
-    return scene_.material(name);
-  };
-  if (!needs_wavelength_) {
-    if (!needs_interface_index_) {
-      effects_.indices = IndexSource::arguments;
-      eta1_ = material(scene_.interfaces.at(0).outside).index(fixed_nm);
-      eta2_ = material(scene_.interfaces.at(0).inside).index(fixed_nm);
-    } else {
-      effects_.indices = IndexSource::interfaces;
-      table = {0, 0, 0, 0};
-      for (const scene::Interface& i : scene_.interfaces) {
-        table.push_back(material(i.outside).index(fixed_nm));
-        table.push_back(material(i.inside).index(fixed_nm));
-      }
-    }
-  } else {
-    const auto [lo, hi] = *scene_.wavelength_nm;
-    if (fx.dispersion == Dispersion::formula) {
-      effects_.indices = IndexSource::formula;
-      table = {lo, hi, 0, 0};
-      for (const scene::Interface& i : scene_.interfaces) {
-        append_formula(table, material(i.outside).formula);
-        append_formula(table, material(i.inside).formula);
-      }
-    } else {
-      effects_.indices = IndexSource::table;
-      int samples = 2;
-      for (const scene::Interface& i : scene_.interfaces)
-        for (const std::string* m : {&i.outside, &i.inside}) {
-          int s = 2;
-          try {
-            s = materials::choose_table_samples(material(*m), lo, hi, kTableTarget);
-          } catch (const ArgumentError&) {
-            s = kMaxTableSamples;  // the target is below what float storage allows: densest table
-          }
-          samples = std::max(samples, std::min(s, kMaxTableSamples));
-        }
-      table = {lo, hi, hi > lo ? (samples - 1) / (hi - lo) : 0.0, double(samples)};
-      for (const scene::Interface& i : scene_.interfaces)
-        for (const std::string* m : {&i.outside, &i.inside}) {
-          materials::IndexTable t = materials::tabulate(material(*m), lo, hi, samples);
-          table_error_ = std::max(table_error_, t.max_error);
-          table.insert(table.end(), t.n.begin(), t.n.end());
-        }
-    }
-  }
+  // The indices: one pair as arguments, a constant pair per interface, or per-ray dispersion
+  // (src/scene/index_table.cpp, also what fuzz_scene_tracer exercises).
+  scene::IndexTable indices = scene::index_table(scene_, fx.dispersion, fx.per_ray_interfaces);
+  effects_.indices = indices.source;
+  eta1_ = indices.eta1;
+  eta2_ = indices.eta2;
+  table_error_ = indices.max_error;
+  std::vector<double>& table = indices.values;  // cl::Buffer takes a non-const host pointer
   if (!table.empty()) {
     effects_.interface_count = static_cast<std::uint32_t>(scene_.interfaces.size());
     const cl::Context& ctx = engine.context();

@@ -147,9 +147,12 @@ Expected library_trace(const scene::Scene& s, const SceneInputs& in, const Trace
   return e;
 }
 
+/// The .npy files in `dir` (beside them every DIR holds summary.json, tested in
+/// cli_transaction_test.cpp).
 std::set<std::string> files_in(const fs::path& dir) {
   std::set<std::string> names;
-  for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".npy") names.insert(e.path().filename().string());
   return names;
 }
 

@@ -452,18 +452,20 @@ TEST_F(CliTrace, NoOpenCLPlatformIsExit1AndWritesNothing) {
   EXPECT_FALSE(fs::exists(out));
 }
 
-TEST_F(CliTrace, FailedCommitLeavesNoOutputs) {
-  // status.npy is committed last; a directory in its place makes that rename fail after the
-  // others succeeded. The files already renamed must be removed again.
+TEST_F(CliTrace, OutputDirectoryHoldingADirectoryIsRefusedBeforeTracing) {
+  // DIR is replaced as a whole (cli_transaction_test.cpp): a sub-directory, which cannot be
+  // carried over into the new DIR, is refused before any work, and left alone.
   const fs::path out = work_ / "out";
   fs::create_directories(out / "status.npy" / "occupied");
   const CliResult r =
       run({"trace", "--generate", "10", "--eta1", "1", "--eta2", "1.5", "--out", out.string()});
-  EXPECT_EQ(r.exit_code, 1) << describe(r);
-  EXPECT_NE(r.err.find("status.npy"), std::string::npos) << r.err;
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("'status.npy', which is not a plain file"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("refract: device"), std::string::npos) << "refused after opening the device";
   std::vector<std::string> left;
   for (const auto& e : fs::directory_iterator(out)) left.push_back(e.path().filename().string());
   EXPECT_EQ(left, std::vector<std::string>{"status.npy"});
+  EXPECT_TRUE(fs::is_directory(out / "status.npy" / "occupied"));
 }
 
 // ---- Malformed or mismatched input: exit 2, a message naming the file or flag, no output ----
@@ -702,8 +704,9 @@ class CliDevices : public CliFixture {};
 TEST_F(CliDevices, ListsEveryDeviceAndMarksTheDefault) {
   const auto devices = refract::list_devices();
   const auto& chosen = devices[refract::default_device_index(devices)];
-  const CliResult r =
-      run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt}, {"REFRACT_PLATFORM", std::nullopt}, {"REFRACT_DEVICE", std::nullopt}});
+  const CliResult r = run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt},
+                                        {"REFRACT_PLATFORM", std::nullopt},
+                                        {"REFRACT_DEVICE", std::nullopt}});
   ASSERT_EQ(r.exit_code, 0) << describe(r);
   for (const auto& d : devices)
     EXPECT_NE(r.out.find(d.device_name), std::string::npos) << d.device_name;
@@ -721,13 +724,16 @@ TEST_F(CliDevices, MarksTheEnvironmentSelection) {
   const std::size_t default_index = refract::default_device_index(devices);
   if (devices.size() < 2) {
     // With one device the selection is the default: no second mark.
-    const CliResult r = run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt}, {"REFRACT_PLATFORM", "0"}, {"REFRACT_DEVICE", "0"}});
+    const CliResult r = run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt},
+                                          {"REFRACT_PLATFORM", "0"},
+                                          {"REFRACT_DEVICE", "0"}});
     ASSERT_EQ(r.exit_code, 0) << describe(r);
     EXPECT_EQ(r.out.find('>'), std::string::npos) << r.out;
     GTEST_SKIP() << "only one OpenCL device: cannot select one other than the default";
   }
   const auto& other = devices[default_index == 0 ? 1 : 0];
-  const CliResult r = run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt}, {"REFRACT_PLATFORM", std::to_string(other.platform_index)},
+  const CliResult r = run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt},
+                                        {"REFRACT_PLATFORM", std::to_string(other.platform_index)},
                                         {"REFRACT_DEVICE", std::to_string(other.device_index)}});
   ASSERT_EQ(r.exit_code, 0) << describe(r);
   EXPECT_NE(r.out.find("> device " + std::to_string(other.device_index) + ": " + other.device_name),
@@ -736,7 +742,8 @@ TEST_F(CliDevices, MarksTheEnvironmentSelection) {
 }
 
 TEST_F(CliDevices, SelectionMatchingNothingIsReportedButStillLists) {
-  const CliResult r = run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt}, {"REFRACT_DEVICE", "no-such-device-anywhere"}});
+  const CliResult r = run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt},
+                                        {"REFRACT_DEVICE", "no-such-device-anywhere"}});
   EXPECT_EQ(r.exit_code, 0) << describe(r);
   EXPECT_NE(r.out.find("* device"), std::string::npos) << r.out;
   EXPECT_NE(r.err.find("no-such-device-anywhere"), std::string::npos) << r.err;
@@ -744,10 +751,9 @@ TEST_F(CliDevices, SelectionMatchingNothingIsReportedButStillLists) {
 
 TEST_F(CliDevices, JsonListsTheDevices) {
   const auto devices = refract::list_devices();
-  const CliResult r = run({"devices", "--json"},
-                          {{"REFRACT_DEVICE_TYPE", std::nullopt},
-                           {"REFRACT_PLATFORM", std::nullopt},
-                           {"REFRACT_DEVICE", std::nullopt}});
+  const CliResult r = run({"devices", "--json"}, {{"REFRACT_DEVICE_TYPE", std::nullopt},
+                                                  {"REFRACT_PLATFORM", std::nullopt},
+                                                  {"REFRACT_DEVICE", std::nullopt}});
   ASSERT_EQ(r.exit_code, 0) << describe(r);
   nlohmann::json j;
   ASSERT_NO_THROW(j = nlohmann::json::parse(r.out)) << r.out;
@@ -763,7 +769,8 @@ TEST_F(CliDevices, JsonListsTheDevices) {
 
 TEST_F(CliDevices, NoPlatformIsExit1WithInstallationAdvice) {
   fs::create_directories(root_ / "no-vendors");
-  const CliResult r = run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt}, {"OCL_ICD_VENDORS", (root_ / "no-vendors").string()}});
+  const CliResult r = run({"devices"}, {{"REFRACT_DEVICE_TYPE", std::nullopt},
+                                        {"OCL_ICD_VENDORS", (root_ / "no-vendors").string()}});
   EXPECT_EQ(r.exit_code, 1) << describe(r);
   EXPECT_NE(r.err.find("no OpenCL platform"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("apt-get install pocl-opencl-icd"), std::string::npos) << r.err;

@@ -1,0 +1,418 @@
+// refract tests: the one output transaction (refract/output_transaction.hpp) as the command line
+// uses it, the refusals before any work (non-regular inputs, counts, paths) and stdout's
+// failures. Faults the OS cannot give on demand are injected with REFRACT_FAULT_INJECT (a rename
+// failing with EBUSY, SIGKILL between two steps); a concurrent writer is this process holding
+// the lock; the crash-consistency test kills `refract trace` at random points of its run.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <thread>
+
+#include "cli_runner.hpp"
+
+namespace refract_cli_test {
+namespace {
+
+/// Spawns argv with stdout on `out_fd` (-1: /dev/null) and stderr into `err`; returns the pid.
+pid_t spawn(std::vector<std::string> args, int out_fd, const std::string& err) {
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  if (out_fd >= 0)
+    posix_spawn_file_actions_adddup2(&actions, out_fd, 1);
+  else
+    posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  EXPECT_EQ(rc, 0) << "posix_spawn " << args[0];
+  return rc == 0 ? pid : -1;
+}
+
+class CliTransaction : public CliFixture {
+ protected:
+  /// `refract trace --generate n` into `out`, with the environment changes given.
+  CliResult trace(std::size_t n, const fs::path& out, const EnvChanges& env = {}) {
+    return run({"trace", "--generate", std::to_string(n), "--eta1", "1", "--eta2", "1.5", "--quiet",
+                "--out", out.string()},
+               env);
+  }
+
+  /// Names in `dir` (hidden ones included).
+  static std::set<std::string> names_in(const fs::path& dir) {
+    std::set<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
+    return names;
+  }
+
+  /// The temporaries refract left in `dir` (`.NAME.refract-new-...`).
+  static std::vector<std::string> temporaries_in(const fs::path& dir) {
+    std::vector<std::string> t;
+    for (const std::string& n : names_in(dir))
+      if (n.find(".refract-new-") != std::string::npos) t.push_back(n);
+    return t;
+  }
+
+  /// The number of rays of a complete set in `dir`: summary.json's, and every file's rows equal
+  /// to it. Fails the test (and returns 0) for a mixed or partial set.
+  static std::size_t complete_set(const fs::path& dir) {
+    const std::set<std::string> expected = {"incident.npy",  "normal.npy", "transmitted.npy",
+                                            "reflected.npy", "status.npy", "summary.json"};
+    EXPECT_EQ(names_in(dir), expected) << dir;
+    const nlohmann::json summary = nlohmann::json::parse(slurp(dir / "summary.json"));
+    const std::size_t rays = summary.at("rays").get<std::size_t>();
+    for (const std::string& f : expected) {
+      if (f == "summary.json") continue;
+      const npy::Array a = npy::read(dir / f);
+      EXPECT_EQ(a.shape.at(0), rays) << f << " of a set of " << rays << " rays";
+      if (a.shape.at(0) != rays) return 0;
+    }
+    return rays;
+  }
+};
+
+// ---- The summary, stdout and paths ----
+
+TEST_F(CliTransaction, SummaryIsWrittenIntoTheDirectoryAndNothingBeside) {
+  const fs::path out = work_ / "out";
+  const CliResult r = trace(10, out);
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  EXPECT_EQ(complete_set(out), 10u);
+  const nlohmann::json summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(summary.at("out"), out.string());
+  // Beside DIR only its lock file remains.
+  EXPECT_EQ(names_in(work_), (std::set<std::string>{"out", ".out.refract-lock"}));
+}
+
+TEST_F(CliTransaction, NonUtf8OutWithJsonIsRefusedBeforeAnything) {
+  const fs::path out = work_ / "o\xff";
+  const CliResult r = run({"trace", "--generate", "10", "--eta1", "1", "--eta2", "1.5", "--json",
+                           "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("o\\xff' is not valid UTF-8"), std::string::npos) << r.err;
+  EXPECT_TRUE(names_in(work_).empty()) << "something was written";
+}
+
+TEST_F(CliTransaction, NonUtf8SceneWithJsonIsRefusedWithExit2) {
+  const fs::path scene = work_ / "s\xff.json";
+  std::ofstream(scene) << R"({"interfaces": [{"name": "w", "outside": "vacuum", "inside": "g"}],
+                              "materials": {"g": 1.5}, "outputs": ["transmitted"]})";
+  CliResult r = run({"scene", "explain", "--json", scene.string()});
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_EQ(r.out, "");
+  r = run({"trace", "--generate", "10", "--scene", scene.string(), "--json", "--out",
+           (work_ / "out").string()});
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_FALSE(fs::exists(work_ / "out"));
+}
+
+TEST_F(CliTransaction, FullStdoutIsAFailureNamingTheWrittenOutputs) {
+  const fs::path out = work_ / "out";
+  const int full = ::open("/dev/full", O_WRONLY);
+  ASSERT_GE(full, 0);
+  const std::string err = (root_ / "io" / "err").string();
+  const pid_t pid = spawn({cli_, "trace", "--generate", "10", "--eta1", "1", "--eta2", "1.5",
+                           "--json", "--quiet", "--out", out.string()},
+                          full, err);
+  ::close(full);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  EXPECT_NE(slurp(err).find("cannot write to stdout: No space left on device; --out " +
+                            out.string() + " had been written completely before it"),
+            std::string::npos)
+      << slurp(err);
+  EXPECT_EQ(complete_set(out), 10u) << "the summary goes to stdout after the commit";
+}
+
+TEST_F(CliTransaction, ClosedPipeIsExit1NotSigpipe) {
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  ::close(fds[0]);  // nobody reads: the first write gets EPIPE (SIGPIPE is ignored)
+  const std::string err = (root_ / "io" / "err").string();
+  const pid_t pid = spawn(
+      {cli_, "trace", "--generate", "10", "--eta1", "1", "--eta2", "1.5", "--quiet"}, fds[1], err);
+  ::close(fds[1]);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  EXPECT_NE(slurp(err).find("cannot write to stdout: Broken pipe"), std::string::npos)
+      << slurp(err);
+}
+
+TEST_F(CliTransaction, DanglingLinkAsOutIsRefusedAndKept) {
+  fs::create_symlink("nowhere", work_ / "link");
+  const CliResult r = trace(10, work_ / "link");
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("is a symbolic link to 'nowhere', which does not exist"), std::string::npos)
+      << r.err;
+  EXPECT_TRUE(fs::is_symlink(work_ / "link")) << "the user's link was removed";
+  EXPECT_EQ(names_in(work_), std::set<std::string>{"link"});
+}
+
+TEST_F(CliTransaction, SymbolicLinkLoopIsRefusedAndKept) {
+  fs::create_symlink("loopB", work_ / "loopA");
+  fs::create_symlink("loopA", work_ / "loopB");
+  const CliResult r = trace(10, work_ / "loopA" / "sub");
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("Too many levels of symbolic links"), std::string::npos) << r.err;
+  EXPECT_EQ(names_in(work_), (std::set<std::string>{"loopA", "loopB"}));
+}
+
+TEST_F(CliTransaction, LinkToADirectoryIsFollowedAndStays) {
+  fs::create_directories(work_ / "real");
+  fs::create_directory_symlink("real", work_ / "link");
+  const CliResult r = trace(10, work_ / "link");
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  EXPECT_TRUE(fs::is_symlink(work_ / "link"));
+  EXPECT_EQ(complete_set(work_ / "real"), 10u);
+}
+
+TEST_F(CliTransaction, TooLongOutIsRefusedBeforeTracing) {
+  const CliResult r = run({"trace", "--generate", "10", "--eta1", "1", "--eta2", "1.5", "--out",
+                           (work_ / std::string(240, 'a')).string()});
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("is too long"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("refract: device"), std::string::npos) << "refused after opening the device";
+}
+
+// ---- Replacing an earlier set ----
+
+TEST_F(CliTransaction, NewSetReplacesTheOldWholeAndCarriesOverOtherFiles) {
+  const fs::path out = work_ / "out";
+  ASSERT_EQ(trace(10, out).exit_code, 0);
+  std::ofstream(out / "notes.txt") << "mine";
+  // Traced from the first run's rays: the inputs inside DIR stay beside the new outputs.
+  const CliResult r = run({"trace", "--incident", (out / "incident.npy").string(), "--normal",
+                           (out / "normal.npy").string(), "--eta1", "1", "--eta2", "1.33",
+                           "--outputs", "transmitted,status", "--quiet", "--out", out.string()});
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  EXPECT_EQ(names_in(out), (std::set<std::string>{"incident.npy", "normal.npy", "notes.txt",
+                                                  "status.npy", "summary.json", "transmitted.npy"}))
+      << "reflected.npy of the old set must go, the inputs and notes.txt stay";
+  EXPECT_EQ(slurp(out / "notes.txt"), "mine");
+  EXPECT_EQ(npy::read(out / "incident.npy").shape.at(0), 10u);
+  EXPECT_TRUE(temporaries_in(work_).empty());
+}
+
+TEST_F(CliTransaction, FailingRenameLeavesThePreviousSetWhole) {
+  const fs::path out = work_ / "out";
+  ASSERT_EQ(trace(10, out).exit_code, 0);
+  const CliResult r = trace(20, out, {{"REFRACT_FAULT_INJECT", "fail-rename:1"}});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_NE(r.err.find("Device or resource busy"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("nothing was written"), std::string::npos) << r.err;
+  EXPECT_EQ(complete_set(out), 10u);
+  EXPECT_TRUE(temporaries_in(work_).empty()) << "the failed run's temporary was left";
+}
+
+TEST_F(CliTransaction, KillBeforeTheRenameLeavesTheOldSetAndTheNextRunCleansUp) {
+  const fs::path out = work_ / "out";
+  ASSERT_EQ(trace(10, out).exit_code, 0);
+  const CliResult killed = trace(20, out, {{"REFRACT_FAULT_INJECT", "kill:staged"}});
+  EXPECT_EQ(killed.exit_code, -SIGKILL) << describe(killed);
+  EXPECT_EQ(complete_set(out), 10u);
+  ASSERT_EQ(temporaries_in(work_).size(), 1u) << "the killed run's temporary";
+  ASSERT_EQ(trace(30, out).exit_code, 0);
+  EXPECT_EQ(complete_set(out), 30u);
+  EXPECT_TRUE(temporaries_in(work_).empty()) << "the stale temporary was not removed";
+}
+
+TEST_F(CliTransaction, KillAfterTheExchangeLeavesTheNewSetAndTheNextRunCleansUp) {
+  const fs::path out = work_ / "out";
+  ASSERT_EQ(trace(10, out).exit_code, 0);
+  std::ofstream(out / "notes.txt") << "mine";
+  const CliResult killed = trace(20, out, {{"REFRACT_FAULT_INJECT", "kill:exchanged"}});
+  EXPECT_EQ(killed.exit_code, -SIGKILL) << describe(killed);
+  ASSERT_EQ(temporaries_in(work_).size(), 1u) << "the old set, not yet removed";
+  ASSERT_EQ(trace(30, out).exit_code, 0);
+  EXPECT_TRUE(temporaries_in(work_).empty()) << "the stale old set was not removed";
+  EXPECT_EQ(slurp(out / "notes.txt"), "mine") << "removing the old set lost the user's file";
+}
+
+TEST_F(CliTransaction, ASecondWriterFailsAtOnceAndChangesNothing) {
+  const fs::path out = work_ / "out";
+  ASSERT_EQ(trace(10, out).exit_code, 0);
+  // This process holds the lock, as a running `refract trace --out out` would.
+  const int fd = ::open((work_ / ".out.refract-lock").c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  const CliResult r =
+      run({"trace", "--generate", "20", "--eta1", "1", "--eta2", "1.5", "--out", out.string()});
+  ::close(fd);
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_NE(r.err.find("is being written by another process"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("refract does not wait"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("refract: device"), std::string::npos) << "the second writer traced";
+  EXPECT_EQ(complete_set(out), 10u);
+}
+
+TEST_F(CliTransaction, KilledAtRandomPointsTheTargetIsAlwaysOneWholeSet) {
+  // Runs of 2^17 and 2^17 + 1 rays (about 5 MB a set) killed after a random delay over a run's
+  // length; after each kill DIR holds a whole set of one of the two sizes, never a mix.
+  const fs::path out = work_ / "out";
+  const std::size_t sizes[2] = {131072, 131073};
+  ASSERT_EQ(trace(sizes[0], out).exit_code, 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(trace(sizes[1], out).exit_code, 0);
+  const double run_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::mt19937 random(20261215);
+  const std::string err = (root_ / "io" / "err").string();
+  int killed = 0, finished = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(25);
+  for (int k = 0; k < 40 && std::chrono::steady_clock::now() < deadline; ++k) {
+    const pid_t pid = spawn({cli_, "trace", "--generate", std::to_string(sizes[k % 2]), "--eta1",
+                             "1", "--eta2", "1.5", "--quiet", "--out", out.string()},
+                            -1, err);
+    ASSERT_GT(pid, 0);
+    std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(
+        std::uniform_real_distribution<double>(0, 1.1 * run_ms)(random)));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    (WIFSIGNALED(status) ? killed : finished) += 1;
+    const std::size_t rays = complete_set(out);
+    ASSERT_TRUE(rays == sizes[0] || rays == sizes[1]) << "after run " << k << ": " << rays;
+  }
+  EXPECT_GT(killed, 5) << "too few runs were killed to test anything";
+  std::cout << killed << " runs killed, " << finished << " finished (a run takes " << run_ms
+            << " ms)\n";
+  ASSERT_EQ(trace(10, out).exit_code, 0);
+  EXPECT_TRUE(temporaries_in(work_).empty()) << "stale temporaries were not removed";
+}
+
+// ---- Refused before reading: non-regular inputs ----
+
+TEST_F(CliTransaction, NamedPipesAndDevicesAsInputsAreRefusedUnopened) {
+  ASSERT_EQ(::mkfifo((work_ / "fifo").c_str(), 0644), 0);
+  ASSERT_EQ(trace(4, work_ / "rays").exit_code, 0);
+  const std::string fifo = (work_ / "fifo").string(), rays = (work_ / "rays").string();
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {"--incident", {"--incident", fifo, "--normal", rays + "/normal.npy"}},
+      {"--normal", {"--incident", rays + "/incident.npy", "--normal", fifo}},
+      {"--normal", {"--incident", rays + "/incident.npy", "--normal", "/dev/zero"}},
+  };
+  for (const auto& [flag, files] : cases) {
+    std::vector<std::string> args = {
+        "trace", "--eta1", "1", "--eta2", "1.5", "--out", (work_ / "out").string()};
+    args.insert(args.end(), files.begin(), files.end());
+    const CliResult r = run(args);  // a hang here is the bug (ctest's timeout ends it)
+    EXPECT_EQ(r.exit_code, 2) << flag << ": " << describe(r);
+    EXPECT_NE(r.err.find("(" + flag + "): is a "), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(fs::exists(work_ / "out"));
+}
+
+TEST_F(CliTransaction, NamedPipeInTheKernelFolderIsRefusedUnopened) {
+  fs::create_directories(work_ / "kernels");
+  ASSERT_EQ(::mkfifo((work_ / "kernels" / "trace.cl").c_str(), 0644), 0);
+  const CliResult r = run({"trace", "--generate", "4", "--eta1", "1", "--eta2", "1.5"},
+                          {{"REFRACT_KERNEL_DIR", (work_ / "kernels").string()}});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_NE(r.err.find("is not a regular file but a named pipe"), std::string::npos) << r.err;
+}
+
+// ---- Counts and spellings refused with exit 2 ----
+
+TEST_F(CliTransaction, SeedsOutOfRangeAreRefused) {
+  for (const char* seed : {"-1", "18446744073709551616", "1e23", "0x10"}) {
+    const CliResult r =
+        run({"trace", "--generate", "4", "--eta1", "1", "--eta2", "1.5", "--seed", seed});
+    EXPECT_EQ(r.exit_code, 2) << seed << ": " << describe(r);
+    EXPECT_NE(r.err.find("a seed is a whole number from 0 to 18446744073709551615"),
+              std::string::npos)
+        << r.err;
+  }
+  const CliResult r = run({"trace", "--generate", "4", "--eta1", "1", "--eta2", "1.5", "--seed",
+                           "18446744073709551615", "--json", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  EXPECT_EQ(nlohmann::json::parse(r.out).at("seed").get<std::uint64_t>(), 18446744073709551615u);
+}
+
+TEST_F(CliTransaction, AccuracyBatchSizesBeyondTheCapAreRefused) {
+  for (const char* n : {"2305843009213693952", "18446744073709551615", "16777217"}) {
+    const CliResult r = run({"accuracy", "--rays-per-batch", n});
+    EXPECT_EQ(r.exit_code, 2) << n << ": " << describe(r);
+    EXPECT_NE(r.err.find("at most 16777216 (2^24) rays per batch"), std::string::npos) << r.err;
+  }
+}
+
+TEST_F(CliTransaction, AccuracyFilesAreBothOrNeither) {
+  const std::vector<std::string> small = {
+      "accuracy", "--families",   "standard", "--methods",        "heckbert", "--forms",
+      "stable",   "--precisions", "float",    "--rays-per-batch", "8",        "--quiet"};
+  // A directory as --out-json FILE: refused before the run, nothing left beside it.
+  fs::create_directories(work_ / "dir");
+  std::vector<std::string> args = small;
+  args.insert(args.end(), {"--out-json", (work_ / "dir").string()});
+  CliResult r = run(args);
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("is a directory"), std::string::npos) << r.err;
+  EXPECT_EQ(names_in(work_), std::set<std::string>{"dir"});
+  // The second file's rename fails: the first, already renamed, gets its old content back.
+  std::ofstream(work_ / "a.json") << "old json";
+  args = small;
+  args.insert(args.end(),
+              {"--out-json", (work_ / "a.json").string(), "--out-csv", (work_ / "a.csv").string()});
+  r = run(args, {{"REFRACT_FAULT_INJECT", "fail-rename:2"}});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_EQ(slurp(work_ / "a.json"), "old json");
+  EXPECT_FALSE(fs::exists(work_ / "a.csv"));
+  EXPECT_TRUE(temporaries_in(work_).empty());
+  r = run(args);
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  EXPECT_EQ(nlohmann::json::parse(slurp(work_ / "a.json")).at("rays_per_batch"), 8);
+  EXPECT_NE(slurp(work_ / "a.csv").find("heckbert,stable,float"), std::string::npos);
+}
+
+TEST_F(CliTransaction, EscapeBytesOfADtypeAreNotEchoed) {
+  // A .npy header whose descr holds ESC [ 2 J (clear the screen).
+  std::string header = "{'descr': '<\x1b[2J', 'fortran_order': False, 'shape': (1, 3), }";
+  // Padded so that the 10-byte preamble, the header and its newline end on a 64-byte boundary.
+  const std::size_t total = (10 + header.size() + 1 + 63) / 64 * 64;
+  header.append(total - 10 - header.size() - 1, ' ');
+  header += '\n';
+  std::string file = "\x93NUMPY\x01";
+  file += '\0';
+  file += static_cast<char>(header.size());
+  file += '\0';
+  file += header;
+  file.append(12, '\0');
+  std::ofstream(work_ / "I.npy", std::ios::binary) << file;
+  const CliResult r = run({"trace", "--incident", (work_ / "I.npy").string(), "--normal",
+                           (work_ / "I.npy").string(), "--eta1", "1", "--eta2", "1.5", "--out",
+                           (work_ / "out").string()});
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_EQ(r.err.find('\x1b'), std::string::npos) << "the escape byte reached the terminal";
+  EXPECT_NE(r.err.find("\\x1b[2J"), std::string::npos) << r.err;
+}
+
+TEST_F(CliTransaction, SceneIndexOutsideFloatNamesTheFileAndKey) {
+  const fs::path scene = work_ / "tiny.json";
+  std::ofstream(scene) << R"({"interfaces": [{"name": "w", "outside": "vacuum", "inside": "g"}],
+                              "materials": {"g": 1e-320}, "outputs": ["transmitted"]})";
+  const CliResult r = run({"trace", "--generate", "4", "--scene", scene.string()});
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("--scene " + scene.string() +
+                       ": /materials/g: index 1e-320 is outside float's range"),
+            std::string::npos)
+      << r.err;
+}
+
+}  // namespace
+}  // namespace refract_cli_test
