@@ -4,6 +4,7 @@
 #include <cctype>
 #include <charconv>
 #include <cstdlib>
+#include <filesystem>
 #include <system_error>
 
 #include "refract/error.hpp"
@@ -34,6 +35,42 @@ const char* const kNoPlatformAdvice =
     "no OpenCL platform is installed (the ICD loader found none). On Debian or Ubuntu install "
     "PoCL for the CPU: apt-get install pocl-opencl-icd; for a GPU, the vendor's OpenCL driver. "
     "`clinfo -l` lists what the loader sees.";
+
+/// The ICD files the loader reads (OCL_ICD_VENDORS, a folder or one file, else
+/// /etc/OpenCL/vendors): drivers registered, whether or not they start.
+std::vector<std::string> registered_drivers() {
+  std::vector<std::string> files;
+  const std::optional<std::string> vendors = env("OCL_ICD_VENDORS");
+  const std::filesystem::path dir = vendors ? *vendors : "/etc/OpenCL/vendors";
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(dir, ec)) return {dir.string()};
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (e.path().extension() == ".icd") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+/// "no platform": none registered (install one), or registered ones that all failed to start
+/// (PoCL does when it cannot make its kernel cache: POCL_CACHE_DIR or $HOME unusable).
+[[noreturn]] void throw_no_platform() {
+  const std::vector<std::string> drivers = registered_drivers();
+  if (drivers.empty()) throw UnsupportedError(kNoPlatformAdvice);
+  std::string list;
+  for (const std::string& d : drivers) list += (list.empty() ? "" : ", ") + d;
+  const std::optional<std::string> cache = env("POCL_CACHE_DIR"), home = env("HOME");
+  std::string where = cache  ? "POCL_CACHE_DIR=" + *cache
+                      : home ? "HOME=" + *home + " (PoCL's cache is $HOME/.cache/pocl)"
+                             : std::string("HOME, which is not set");
+  throw UnsupportedError(
+      "no OpenCL platform initialised: " + std::to_string(drivers.size()) +
+      " driver(s) are registered (" + list +
+      ") but none started. PoCL fails to start when it cannot create its kernel cache: check "
+      "that " +
+      where +
+      " names a writable directory, or set POCL_CACHE_DIR to one; a "
+      "corrupted cache is cleared by removing that directory. OCL_ICD_DEBUG=7 shows why the "
+      "loader dropped a driver.");
+}
 
 struct TypeName {
   DeviceType type;
@@ -187,7 +224,7 @@ std::vector<DeviceInfo> list_devices() {
   // Ask the C API first: with no ICD installed it returns CL_PLATFORM_NOT_FOUND_KHR, which the
   // C++ bindings would report as a bare exception.
   cl_int err = clGetPlatformIDs(0, nullptr, &count);
-  if (err == -1001 || (err == CL_SUCCESS && count == 0)) throw UnsupportedError(kNoPlatformAdvice);
+  if (err == -1001 || (err == CL_SUCCESS && count == 0)) throw_no_platform();
   if (err != CL_SUCCESS) throw OpenCLError(err, "clGetPlatformIDs");
   try {
     cl::Platform::get(&platforms);
@@ -240,7 +277,7 @@ std::vector<DeviceInfo> list_devices() {
       out.push_back(std::move(info));
     }
   }
-  if (out.empty()) throw UnsupportedError(kNoPlatformAdvice);
+  if (out.empty()) throw_no_platform();
   return out;
 }
 

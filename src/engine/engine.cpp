@@ -1,6 +1,9 @@
 // refract: the Engine: opening a device (or adopting the caller's context and queue), the
 // program cache (one build per KernelConfig, safe under concurrent first use) and the kernel pool.
 #include <chrono>
+#include <cstdlib>
+#include <new>
+#include <string_view>
 
 #include "engine_impl.hpp"
 #include "refract/kernel_source.hpp"
@@ -125,7 +128,20 @@ Engine::Impl::CachedProgram& Engine::Impl::get_program(const KernelConfig& confi
                          [&] { return cl::Program(context, batch_program_source(config)); });
     auto start = std::chrono::steady_clock::now();
     try {
+      // REFRACT_FAULT_INJECT=build-bad-alloc: the allocation failure below, on demand (tests).
+      const char* fault = std::getenv("REFRACT_FAULT_INJECT");
+      if (fault != nullptr && std::string_view(fault) == "build-bad-alloc") throw std::bad_alloc();
       program.build({device}, options.c_str());
+    } catch (const std::bad_alloc&) {
+      // PoCL compiles in-process with LLVM, whose operator new throws std::bad_alloc through
+      // PoCL's C code; the unwinding skips PoCL's unlock, and clReleaseProgram (~cl::Program)
+      // then waits on that lock for ever (seen under `ulimit -v`). The program is leaked on
+      // purpose so that nothing waits on it, and the failure is reported as what it is.
+      program() = nullptr;
+      throw Error("out of host memory while the OpenCL compiler built the kernel for " +
+                  info.device_name +
+                  " (the compiler needs a few hundred MB; a memory limit such as ulimit -v, or "
+                  "a batch that takes the memory first, leaves it too little)");
     } catch (const cl::Error& e) {
       std::string log;
       try {

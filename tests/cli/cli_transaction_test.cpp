@@ -319,7 +319,14 @@ TEST_F(CliTransaction, NamedPipesAndDevicesAsInputsAreRefusedUnopened) {
 }
 
 TEST_F(CliTransaction, NamedPipeInTheKernelFolderIsRefusedUnopened) {
-  fs::create_directories(work_ / "kernels");
+  // A copy of the source tree's kernels (and the headers they share with the host), with a
+  // named pipe in place of trace.cl.
+  const fs::path source = fs::path(REFRACT_TEST_DATA_DIR) / ".." / "..";
+  fs::copy(source / "kernels", work_ / "kernels", fs::copy_options::recursive);
+  fs::create_directories(work_ / "include");
+  fs::copy(source / "include" / "refract", work_ / "include" / "refract",
+           fs::copy_options::recursive);
+  fs::remove(work_ / "kernels" / "trace.cl");
   ASSERT_EQ(::mkfifo((work_ / "kernels" / "trace.cl").c_str(), 0644), 0);
   const CliResult r = run({"trace", "--generate", "4", "--eta1", "1", "--eta2", "1.5"},
                           {{"REFRACT_KERNEL_DIR", (work_ / "kernels").string()}});
@@ -412,6 +419,33 @@ TEST_F(CliTransaction, SceneIndexOutsideFloatNamesTheFileAndKey) {
                        ": /materials/g: index 1e-320 is outside float's range"),
             std::string::npos)
       << r.err;
+}
+
+// ---- Memory and compiler failures: exit 1 with the truth ----
+
+TEST_F(CliTransaction, AllocationFailureInTheCompilerIsExit1AndNoHang) {
+  const fs::path out = work_ / "out";
+  const CliResult r = trace(10, out, {{"REFRACT_FAULT_INJECT", "build-bad-alloc"}});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_NE(r.err.find("out of host memory while the OpenCL compiler built the kernel"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_TRUE(temporaries_in(work_).empty());
+}
+
+TEST_F(CliTransaction, PlatformThatFailedToStartIsNotCalledUninstalled) {
+  // PoCL is registered but cannot create its kernel cache: it does not start.
+  const CliResult r = run({"devices"}, {{"POCL_CACHE_DIR", "/proc/refract-no-such-dir"}});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_NE(r.err.find("no OpenCL platform initialised"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("POCL_CACHE_DIR=/proc/refract-no-such-dir"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("apt-get install"), std::string::npos) << "wrong advice: " << r.err;
+  // With no driver registered at all the advice is to install one.
+  fs::create_directories(work_ / "no-vendors");
+  const CliResult none = run({"devices"}, {{"OCL_ICD_VENDORS", (work_ / "no-vendors").string()}});
+  EXPECT_EQ(none.exit_code, 1) << describe(none);
+  EXPECT_NE(none.err.find("no OpenCL platform is installed"), std::string::npos) << none.err;
 }
 
 }  // namespace
