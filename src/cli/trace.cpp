@@ -217,7 +217,9 @@ void add_trace_command(CLI::App& app) {
                  "rounding them, and need a float tier)")
           ->check(spelling_validator(parse_layout, "layout", layout_names()));
   sub->add_option("--out", args->out_dir,
-                  "Output directory (created if needed); optional with --generate")
+                  "Output directory (created if needed); optional with --generate. Written whole or not "
+                  "at all: the new set (with summary.json) replaces the old in one rename, other "
+                  "plain files in DIR are kept; a second writer of DIR fails at once")
       ->type_name("DIR");
   CLI::Option* generate =
       sub->add_option("--generate", args->generate,

@@ -3,7 +3,7 @@
 // (refract/scene_tracer.hpp): the scene of --scene FILE, or one interface built from
 // --material1/--material2 or --eta1/--eta2 with scene::Builder. From there on every run is the
 // same: the rays and per-ray arrays are checked, traced with only the effects the scene calls
-// for, checked again (non-finite results, sanity figures), written in one npy::OutputTransaction
+// for, checked again (non-finite results, sanity figures), written in one io::OutputTransaction
 // and summarised (text or --json).
 //
 // Conventions (refract/conventions.hpp): I points TOWARDS the surface; N is unit and points INTO
