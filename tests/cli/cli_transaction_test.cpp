@@ -435,10 +435,20 @@ TEST_F(CliTransaction, AllocationFailureInTheCompilerIsExit1AndNoHang) {
 }
 
 TEST_F(CliTransaction, PlatformThatFailedToStartIsNotCalledUninstalled) {
-  // PoCL is registered but cannot create its kernel cache: it does not start.
-  const CliResult r = run({"devices"}, {{"POCL_CACHE_DIR", "/proc/refract-no-such-dir"}});
+  // PoCL alone is registered (CI's vendor folder also holds Intel's runtime), but it cannot
+  // create its kernel cache: it does not start.
+  const char* vendors = std::getenv("OCL_ICD_VENDORS");
+  const fs::path icd =
+      fs::path(vendors != nullptr && *vendors ? vendors : "/etc/OpenCL/vendors") / "pocl.icd";
+  if (!fs::exists(icd)) GTEST_SKIP() << icd << " is missing";
+  fs::create_directories(work_ / "pocl-only");
+  fs::copy_file(icd, work_ / "pocl-only" / "pocl.icd");
+  const CliResult r = run({"devices"}, {{"POCL_CACHE_DIR", "/proc/refract-no-such-dir"},
+                                        {"OCL_ICD_VENDORS", (work_ / "pocl-only").string()}});
   EXPECT_EQ(r.exit_code, 1) << describe(r);
-  EXPECT_NE(r.err.find("no OpenCL platform initialised"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("no OpenCL platform initialised: 1 driver(s) are registered"),
+            std::string::npos)
+      << r.err;
   EXPECT_NE(r.err.find("POCL_CACHE_DIR=/proc/refract-no-such-dir"), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("apt-get install"), std::string::npos) << "wrong advice: " << r.err;
   // With no driver registered at all the advice is to install one.

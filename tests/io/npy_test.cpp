@@ -73,7 +73,6 @@ using NpyNumpyFixture = NpyTest;
 using NpyReject = NpyTest;
 using NpyConvert = NpyTest;
 using NpyWrite = NpyTest;
-using NpyOutputTransaction = NpyTest;
 using NpyPython = NpyTest;
 
 // Runs f, which must throw npy::Error, and returns its message.
@@ -596,86 +595,6 @@ TEST_F(NpyWrite, ReplacesExistingFileAndRefusesDirectory) {
               HasSubstr("is a directory"));
   EXPECT_TRUE(fs::is_directory(path("out")));
   EXPECT_TRUE(fs::is_empty(path("out")));
-}
-
-// ---------------------------------------------------------------------------------------------
-
-TEST_F(NpyOutputTransaction, CommitPlacesEveryFile) {
-  {
-    npy::OutputTransaction tx;
-    tx.stage<float>(path("T.npy"), {1, 3}, std::vector<float>{1, 2, 3});
-    tx.stage<std::uint8_t>(path("status.npy"), {1}, std::vector<std::uint8_t>{1});
-    EXPECT_EQ(tx.staged_count(), 2u);
-    // Nothing visible under the target names before commit.
-    EXPECT_FALSE(fs::exists(path("T.npy")));
-    EXPECT_FALSE(fs::exists(path("status.npy")));
-    tx.commit();
-    EXPECT_EQ(tx.staged_count(), 0u);
-  }
-  EXPECT_EQ(entries(), (std::set<std::string>{"T.npy", "status.npy"}));
-  EXPECT_EQ(npy::read_vectors3(path("T.npy")), (std::vector<double>{1, 2, 3}));
-  EXPECT_EQ(npy::read_indices(path("status.npy")), (std::vector<std::int64_t>{1}));
-}
-
-TEST_F(NpyOutputTransaction, NotCommittedLeavesNothing) {
-  npy::write<float>(path("T.npy"), {1, 3}, std::vector<float>{7, 8, 9});
-  const std::string before = read_raw(path("T.npy"));
-  {
-    npy::OutputTransaction tx;
-    tx.stage<float>(path("T.npy"), {1, 3}, std::vector<float>{1, 2, 3});
-    tx.stage<float>(path("R.npy"), {1, 3}, std::vector<float>{4, 5, 6});
-    EXPECT_EQ(entries().size(), 3u);  // T.npy and two temporaries
-  }
-  EXPECT_EQ(entries(), std::set<std::string>{"T.npy"});
-  EXPECT_EQ(read_raw(path("T.npy")), before);
-}
-
-TEST_F(NpyOutputTransaction, LaterStageFailureLeavesNothing) {
-  auto run = [&] {
-    npy::OutputTransaction tx;
-    tx.stage<float>(path("T.npy"), {1, 3}, std::vector<float>{1, 2, 3});
-    tx.stage<float>(path("missing") / "R.npy", {1, 3}, std::vector<float>{4, 5, 6});
-    tx.commit();
-  };
-  EXPECT_THAT(npy_error(run), HasSubstr("cannot create a temporary file"));
-  EXPECT_TRUE(entries().empty());
-
-  auto mismatch = [&] {
-    npy::OutputTransaction tx;
-    tx.stage<float>(path("T.npy"), {1, 3}, std::vector<float>{1, 2, 3});
-    tx.stage<float>(path("R.npy"), {1, 3}, std::vector<float>{4, 5});
-    tx.commit();
-  };
-  EXPECT_THAT(npy_error(mismatch), HasSubstr("data hold 8 bytes but shape (1, 3)"));
-  EXPECT_TRUE(entries().empty());
-}
-
-TEST_F(NpyOutputTransaction, RenameFailureRollsBack) {
-  const std::string msg = npy_error([&] {
-    npy::OutputTransaction tx;
-    tx.stage<float>(path("T.npy"), {1, 3}, std::vector<float>{1, 2, 3});
-    tx.stage<float>(path("R.npy"), {1, 3}, std::vector<float>{4, 5, 6});
-    tx.stage<float>(path("S.npy"), {1, 3}, std::vector<float>{7, 8, 9});
-    // A directory appears where the second output goes: its rename must fail.
-    fs::create_directory(path("R.npy"));
-    tx.commit();
-  });
-  EXPECT_THAT(msg, StartsWith(path("R.npy").string() + ": cannot rename temporary file"));
-  EXPECT_THAT(msg, HasSubstr("removed the 1 output file(s) already renamed"));
-  EXPECT_EQ(entries(), std::set<std::string>{"R.npy"});  // only the blocking directory
-  EXPECT_TRUE(fs::is_directory(path("R.npy")));
-}
-
-TEST_F(NpyOutputTransaction, MisuseIsRejected) {
-  npy::OutputTransaction tx;
-  tx.stage<float>(path("T.npy"), {1}, std::vector<float>{1});
-  EXPECT_THAT(npy_error([&] { tx.stage<float>(dir_ / "." / "T.npy", {1}, std::vector<float>{2}); }),
-              HasSubstr("already staged"));
-  tx.commit();
-  EXPECT_THAT(npy_error([&] { tx.stage<float>(path("U.npy"), {1}, std::vector<float>{1}); }),
-              HasSubstr("already committed"));
-  EXPECT_THAT(npy_error([&] { tx.commit(); }), HasSubstr("commit() called twice"));
-  EXPECT_EQ(npy::read_vector1(path("T.npy")), (std::vector<double>{1}));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -155,55 +155,7 @@ void write(const std::filesystem::path& file, std::initializer_list<std::size_t>
         std::as_bytes(data));
 }
 
-/// Several output files that appear together or not at all (T.npy, R.npy, status.npy of one
-/// run). stage() writes each file completely to a temporary beside its target; commit() renames
-/// all of them into place. If the transaction is destroyed uncommitted (an exception, an early
-/// return), every staged temporary is removed and no target is touched.
-///
-/// commit() is all-or-nothing as far as the filesystem allows: each rename is atomic, but a
-/// rename after the first may still fail (a directory appeared at the target, the disk was
-/// unmounted, ...). In that case commit() removes the targets it already renamed into place
-/// and every remaining temporary, then rethrows. A target that existed before commit() and was
-/// already replaced is then gone: its old content cannot be restored, but no mixture of old and
-/// new outputs is left behind.
-class OutputTransaction {
- public:
-  OutputTransaction() = default;
-  OutputTransaction(const OutputTransaction&) = delete;
-  OutputTransaction& operator=(const OutputTransaction&) = delete;
-  ~OutputTransaction();
-
-  /// Writes `data` (as for write()) to a temporary beside `file`. Throws Error if the data do
-  /// not match the shape, the temporary cannot be written, `file` is already staged, or the
-  /// transaction was already committed.
-  void stage(const std::filesystem::path& file, DType dtype, std::span<const std::size_t> shape,
-             std::span<const std::byte> data);
-  template <typename T>
-  void stage(const std::filesystem::path& file, std::span<const std::size_t> shape,
-             std::span<const T> data) {
-    stage(file, dtype_of<T>(), shape, std::as_bytes(data));
-  }
-  template <typename T>
-  void stage(const std::filesystem::path& file, std::initializer_list<std::size_t> shape,
-             std::span<const T> data) {
-    stage(file, dtype_of<T>(), std::span<const std::size_t>(shape.begin(), shape.size()),
-          std::as_bytes(data));
-  }
-
-  /// Renames every staged file into place (see the class comment for a failure part-way).
-  void commit();
-
-  /// Number of files staged and not yet committed or discarded.
-  std::size_t staged_count() const noexcept { return staged_.size(); }
-
- private:
-  struct Staged {
-    std::filesystem::path temporary;
-    std::filesystem::path target;
-  };
-  void discard() noexcept;
-  std::vector<Staged> staged_;
-  bool committed_ = false;
-};
+// Several files that appear together or not at all: refract::io::OutputTransaction
+// (refract/output_transaction.hpp).
 
 }  // namespace refract::npy
