@@ -42,7 +42,9 @@ if(REFRACT_BUILD_FUZZ)
   target_include_directories(refract_core_fuzz PUBLIC ${PROJECT_SOURCE_DIR}/include
                                                       ${PROJECT_SOURCE_DIR}/src/io/include
                                                       ${PROJECT_SOURCE_DIR}/src/scene/include)
-  target_link_libraries(refract_core_fuzz PUBLIC nlohmann_json::nlohmann_json)
+  # OpenCL: the index table's header names the engine's types, whose inline destructors refer
+  # to clRelease*; nothing calls OpenCL (no platform is needed to fuzz).
+  target_link_libraries(refract_core_fuzz PUBLIC nlohmann_json::nlohmann_json OpenCL::OpenCL)
   target_compile_options(refract_core_fuzz PRIVATE ${fuzz_flags})
   foreach(target IN LISTS REFRACT_FUZZ_TARGETS)
     add_executable(fuzz_${target} ${target}_fuzz.cpp)

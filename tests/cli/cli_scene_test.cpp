@@ -559,13 +559,17 @@ TEST_F(CliSceneTrace, NonFiniteResultsWithoutAStatusAreWithheldWithExit3) {
 }
 
 TEST_F(CliSceneTrace, FailedCommitLeavesNoOutputs) {
+  // The rename that makes DIR visible fails (injected: EBUSY, as under a bind mount): no DIR,
+  // no temporary beside it (tests/cli/cli_transaction_test.cpp has the other cases).
   const fs::path out = work_ / "out";
-  fs::create_directories(out / "status.npy" / "occupied");
   const CliResult r = run({"trace", "--scene", sample_path("glass_sphere.json").string(),
-                           "--generate", "10", "--out", out.string()});
+                           "--generate", "10", "--out", out.string()},
+                          {{"REFRACT_FAULT_INJECT", "fail-rename:1"}});
   EXPECT_EQ(r.exit_code, 1) << describe(r);
-  EXPECT_TRUE(contains(r.err, "status.npy")) << r.err;
-  EXPECT_EQ(files_in(out), std::set<std::string>{"status.npy"});
+  EXPECT_TRUE(contains(r.err, "cannot move the new directory into place")) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  for (const auto& e : fs::directory_iterator(work_))
+    EXPECT_EQ(e.path().filename().string().find(".refract-new-"), std::string::npos) << e.path();
 }
 
 TEST_F(CliSceneTrace, HelpNamesTheSceneFlags) {
