@@ -216,10 +216,11 @@ void add_trace_command(CLI::App& app) {
                  " (default: the input files' own; half and oct32 encode the inputs, "
                  "rounding them, and need a float tier)")
           ->check(spelling_validator(parse_layout, "layout", layout_names()));
-  sub->add_option("--out", args->out_dir,
-                  "Output directory (created if needed); optional with --generate. Written whole or not "
-                  "at all: the new set (with summary.json) replaces the old in one rename, other "
-                  "plain files in DIR are kept; a second writer of DIR fails at once")
+  sub->add_option(
+         "--out", args->out_dir,
+         "Output directory (created if needed); optional with --generate. Written whole or not "
+         "at all: the new set (with summary.json) replaces the old in one rename, other "
+         "plain files in DIR are kept; a second writer of DIR fails at once")
       ->type_name("DIR");
   CLI::Option* generate =
       sub->add_option("--generate", args->generate,
