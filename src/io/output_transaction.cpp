@@ -431,7 +431,12 @@ void OutputTransaction::commit() {
     if (!e.directory && !e.written) throw OutputError(false, e.shown + ": nothing was staged");
     if (!e.directory) fsync_path(e.staging, false);
     if (e.directory) {
-      if (e.existed) carry_over(e);
+      if (e.existed) {
+        carry_over(e);
+        // The new directory takes the old one's permissions (a group-readable DIR stays so).
+        struct stat old {};
+        if (::stat(e.target.c_str(), &old) == 0) ::chmod(e.staging.c_str(), old.st_mode & 07777);
+      }
       for (const auto& f : fs::directory_iterator(e.staging))
         if (f.symlink_status().type() == fs::file_type::regular) fsync_path(f.path(), false);
       fsync_path(e.staging, true);
