@@ -9,7 +9,8 @@
 # with the parsers' sources (src/io, src/scene) compiled again under
 # -fsanitize=fuzzer-no-link,address,undefined, so that coverage and the sanitizers see the parsers.
 
-set(REFRACT_FUZZ_TARGETS npy scene)
+# scene_tracer: the scene past the parser (effect analysis, the kernel's index table).
+set(REFRACT_FUZZ_TARGETS npy scene scene_tracer)
 
 if(REFRACT_BUILD_TESTS)
   foreach(target IN LISTS REFRACT_FUZZ_TARGETS)
@@ -34,12 +35,16 @@ if(REFRACT_BUILD_FUZZ)
   add_library(refract_core_fuzz STATIC ${PROJECT_SOURCE_DIR}/src/io/npy.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/scene.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/materials.cpp
+                                       ${PROJECT_SOURCE_DIR}/src/scene/effects.cpp
+                                       ${PROJECT_SOURCE_DIR}/src/scene/index_table.cpp
                                        ${PROJECT_SOURCE_DIR}/src/engine/conventions.cpp
                                        ${PROJECT_SOURCE_DIR}/src/engine/outputs.cpp)
   target_include_directories(refract_core_fuzz PUBLIC ${PROJECT_SOURCE_DIR}/include
                                                       ${PROJECT_SOURCE_DIR}/src/io/include
                                                       ${PROJECT_SOURCE_DIR}/src/scene/include)
-  target_link_libraries(refract_core_fuzz PUBLIC nlohmann_json::nlohmann_json)
+  # OpenCL: the index table's header names the engine's types, whose inline destructors refer
+  # to clRelease*; nothing calls OpenCL (no platform is needed to fuzz).
+  target_link_libraries(refract_core_fuzz PUBLIC nlohmann_json::nlohmann_json OpenCL::OpenCL)
   target_compile_options(refract_core_fuzz PRIVATE ${fuzz_flags})
   foreach(target IN LISTS REFRACT_FUZZ_TARGETS)
     add_executable(fuzz_${target} ${target}_fuzz.cpp)
