@@ -44,3 +44,22 @@ if ! "$venv/bin/python3" -c "import drjit, numpy; assert drjit.__version__ == '1
   echo "setup: installing drjit and numpy into $venv"
   "$venv/bin/python3" -m pip install -q drjit==1.5.0 numpy==2.4.6
 fi
+
+# The Python package (python/, `pip install ./python`) into the same venv, with what its tests and
+# examples use: pyopencl, Dask and pytest, pinned. scikit-build-core keeps its CMake build in
+# build/python-wheel, so a rerun rebuilds only what changed; the install is skipped when the
+# sources it was built from are unchanged.
+if ! "$venv/bin/python3" -c "import pyopencl, dask, distributed, pytest, scikit_build_core, pybind11; assert pyopencl.VERSION_TEXT == '2026.1.4'" 2>/dev/null; then
+  echo "setup: installing pyopencl, dask, distributed, pytest and the build tools into $venv"
+  "$venv/bin/python3" -m pip install -q pyopencl==2026.1.4 "dask[array]==2026.8.0" \
+    distributed==2026.8.0 pytest==9.2.0 scikit-build-core==1.1.2 pybind11==3.1.0
+fi
+stamp=build/python-wheel/installed.sha1
+sources=$(cat python/pyproject.toml python/CMakeLists.txt CMakeLists.txt | sha1sum)
+sources+=$(find python include src/engine src/scene kernels cmake -type f | sort | xargs sha1sum | sha1sum)
+if [[ ! -f $stamp || $(<"$stamp") != "$sources" ]] || ! "$venv/bin/python3" -c "import refract" 2>/dev/null; then
+  echo "setup: installing the refract Python package into $venv"
+  "$venv/bin/python3" -m pip install -q --no-build-isolation --no-deps \
+    --config-settings=build-dir="$PWD/build/python-wheel" ./python
+  printf '%s' "$sources" >"$stamp"
+fi

@@ -81,3 +81,6 @@ add_test(NAME package_consumer
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/package_consumer.cmake)
 set_tests_properties(package_consumer PROPERTIES ENVIRONMENT "${REFRACT_TEST_ENV}" LABELS package
                                                  TIMEOUT 1500)
+
+# tests/python: the pytest suite of the Python package (scripts/test.sh) and its C++ reference.
+add_subdirectory(python)

@@ -208,6 +208,15 @@ struct BuildStats {
   double build_seconds = 0;  ///< Sum over clBuildProgram calls.
 };
 
+/// What host-array traces (Engine::trace) moved between host memory and the device since the
+/// Engine was made: bytes copied each way, and buffers that used the caller's memory in place
+/// (CL_MEM_USE_HOST_PTR, zero-copy). How a caller proves that its arrays were not copied.
+struct TransferStats {
+  std::uint64_t bytes_uploaded = 0;
+  std::uint64_t bytes_read_back = 0;
+  std::uint64_t buffers_in_place = 0;
+};
+
 /// Owns (or shares) an OpenCL context and an in-order queue on one device, and the programs built
 /// for it (built once per configuration and reused). Thread-safe: any number of host threads may
 /// trace through one Engine at once; the program cache is safe under concurrent first use.
@@ -272,6 +281,7 @@ class REFRACT_ENGINE_API Engine {
   /// The program for a configuration: built on first use, then taken from the cache.
   cl::Program program(const KernelConfig& config);
   BuildStats build_stats() const;
+  TransferStats transfer_stats() const;
 
   /// The calibration Streaming::automatic follows, found once per Engine: from the environment
   /// (REFRACT_STREAMING_THRESHOLD: a byte count, or "never"), else this device's cache file

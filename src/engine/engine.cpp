@@ -186,6 +186,10 @@ BuildStats Engine::build_stats() const {
   return impl_->stats;
 }
 
+TransferStats Engine::transfer_stats() const {
+  return {impl_->bytes_uploaded, impl_->bytes_read_back, impl_->buffers_in_place};
+}
+
 void Engine::set_max_rays_per_launch(std::size_t rays) {
   impl_->max_rays_override = rays;
 }

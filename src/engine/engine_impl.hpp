@@ -82,6 +82,8 @@ struct Engine::Impl {
   // Settable while other threads trace (tests and tools lower them).
   std::atomic<std::size_t> max_rays_override{0};
   std::atomic<bool> zero_copy_allowed{true};
+  // Engine::transfer_stats: counted as host batches enqueue their copies and in-place buffers.
+  std::atomic<std::uint64_t> bytes_uploaded{0}, bytes_read_back{0}, buffers_in_place{0};
   // Engine::streaming_calibration: found once, under its own mutex (measuring launches kernels).
   std::mutex calibration_mutex;
   std::optional<StreamingCalibration> calibration;

@@ -205,6 +205,7 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
             const std::size_t bytes = t.back().host_offset + t.back().bytes - t.front().host_offset;
             view.buffer = cl::Buffer(impl.context, flags | CL_MEM_USE_HOST_PTR, bytes,
                                      base + t.front().host_offset);
+            ++impl.buffers_in_place;
             for (Transfer& x : t) {
               x.buffer = view.buffer;
               x.device_offset = x.host_offset - t.front().host_offset;
@@ -228,6 +229,7 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
                                    static_cast<const std::byte*>(a.data) + x.host_offset, nullptr,
                                    &e);
               uploads.push_back(e);
+              impl.bytes_uploaded += x.bytes;
             }
         }
         for (const auto& row : output_table) {
@@ -255,6 +257,7 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
               q.enqueueReadBuffer(x.buffer, CL_FALSE, x.device_offset, x.bytes,
                                   static_cast<std::byte*>(array->data) + x.host_offset, &after,
                                   &last);
+            for (const Transfer& x : transfers) impl.bytes_read_back += x.bytes;
           }
         }
         slot.done = last;

@@ -310,5 +310,27 @@ TEST(Streaming, ChunkedCopyPathEqualsOneBigBatch) {
   EXPECT_FALSE(engine.zero_copy());
 }
 
+// The transfer counters: zero-copy traces copy nothing and use every array in place; the copy
+// path moves exactly the bytes of the inputs one way and of the outputs the other.
+TEST(TransferStats, CountInPlaceBuffersAndCopiedBytes) {
+  Rays rays = random_rays(1000, 6);
+  std::vector<float> i = as_float(rays.incident), n = as_float(rays.normal), t(i.size()),
+                     r(i.size());
+  std::vector<std::uint8_t> s(rays.size());
+  Engine engine;
+  if (!engine.device().host_unified_memory) GTEST_SKIP() << "device without host memory";
+  engine.trace(i, n, 1.0, 1.5, {t, r, s});
+  TransferStats z = engine.transfer_stats();
+  EXPECT_EQ(z.bytes_uploaded, 0u);
+  EXPECT_EQ(z.bytes_read_back, 0u);
+  EXPECT_EQ(z.buffers_in_place, 5u);  // I, N, T, R, status
+  engine.set_zero_copy(false);
+  engine.trace(i, n, 1.0, 1.5, {t, r, s});
+  TransferStats c = engine.transfer_stats();
+  EXPECT_EQ(c.bytes_uploaded, 2 * i.size() * sizeof(float));
+  EXPECT_EQ(c.bytes_read_back, 2 * i.size() * sizeof(float) + s.size());
+  EXPECT_EQ(c.buffers_in_place, 5u);
+}
+
 }  // namespace
 }  // namespace refract::test

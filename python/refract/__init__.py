@@ -1,0 +1,365 @@
+"""refract: OpenCL refraction kernels on NumPy arrays.
+
+Conventions (the C++ API's and the CLI's, exactly):
+
+- ``incident`` (I) points **towards** the surface; ``normal`` (N) is a unit vector pointing
+  **into medium 1** (index ``eta1``); medium 2 (index ``eta2``) is on the other side.
+- A ray with I·N < 0 goes from medium 1 into medium 2, eta = eta1/eta2; a ray with I·N > 0
+  leaves medium 2 (the formulas use -N and eta = eta2/eta1). eta is always incident-side index /
+  transmitted-side index. T lies on the far side of the surface, R on the near side; both unit.
+- ``status`` per ray (uint8): 0 refracted, 1 total internal reflection (T = 0), 2 invalid input
+  (a NaN or infinite component, or a zero-length I or N: T = R = 0).
+
+Arrays: directions are C-contiguous (n,3) rows (layout "packed"), (n,4) rows ("xyzw", w ignored,
+0 in outputs) or (3,n) planes ("planar"); (3,3) and (3,4) are rows. The float tiers store float32,
+the double tier float64; inputs of the tier's dtype are read in place on devices that share host
+memory (PoCL on the CPU), float64 inputs under a float tier are rounded to float32 once (a copy, as
+the CLI does). Outputs come back in the inputs' layout, in 64-byte aligned arrays that Python
+owns, or are written into the arrays given with ``out=``. Anything else raises ArgumentError, and
+nothing is written into ``out=``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from . import _refract
+from ._refract import (  # noqa: F401  (re-exported)
+    ArgumentError,
+    BuildError,
+    Error,
+    Material,
+    OpenCLError,
+    UnsupportedError,
+)
+
+__all__ = [
+    "ArgumentError", "BuildError", "Engine", "Error", "Material", "OpenCLError", "Scene",
+    "UnsupportedError", "OUTPUTS", "DEFAULT_OUTPUTS", "catalogue", "default_engine", "devices",
+    "material", "trace",
+]
+__version__ = "0.1.0"
+
+#: Every output name, in the table order of include/refract/outputs.h.
+OUTPUTS: tuple[str, ...] = tuple(name for name, _kind, _default in _refract.OUTPUT_TABLE)
+#: What a plain trace writes (T, R and the status).
+DEFAULT_OUTPUTS: tuple[str, ...] = tuple(
+    name for name, _kind, default in _refract.OUTPUT_TABLE if default)
+
+
+def devices() -> list[dict]:
+    """Every OpenCL device of every platform, as ``refract devices`` lists them: indices, names,
+    types, fp64, host_unified_memory (zero-copy), and which one the library picks by default."""
+    return _refract.devices()
+
+
+def _round_to_storage(a, precision: str):
+    """float64 arrays under a float tier: rounded to float32 once (the CLI's conversion)."""
+    if (isinstance(a, np.ndarray) and a.dtype == np.float64 and precision not in
+            ("double", "float64")):
+        return a.astype(np.float32)
+    return a
+
+
+class Scene:
+    """A scene (docs/scenes.md): materials, interfaces, which side rays arrive from, their
+    wavelengths and the outputs. N points into an interface's ``outside`` material (medium 1).
+
+    ``Scene(dict)`` or ``Scene.from_file(path)``; ``scene.explain()`` says which effects the
+    kernel simulates and why (``refract scene explain``)."""
+
+    def __init__(self, description: Mapping | str | os.PathLike, *, source: str | None = None):
+        if isinstance(description, Mapping):
+            self._s = _refract._Scene.parse_text(json.dumps(description),
+                                                 source or "scene given as a dict")
+        elif isinstance(description, (str, os.PathLike)):
+            self._s = _refract._Scene.parse_file(os.fspath(description))
+        else:
+            raise ArgumentError("scene: a dict or the path of a scene file, not "
+                                f"{type(description).__name__}")
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike) -> "Scene":
+        return cls(path)
+
+    @classmethod
+    def _wrap(cls, s) -> "Scene":
+        self = cls.__new__(cls)
+        self._s = s
+        return self
+
+    def explain(self) -> dict[str, dict[str, str]]:
+        """Each effect ("transmitted", ..., "tir_handling", "fresnel", "dispersion", ...) with its
+        value ("on"/"off" or the model's name) and the reason, as ``refract scene explain``."""
+        return self._s.explain()
+
+    @property
+    def outputs(self) -> list[str]:
+        """The outputs the kernel writes (the scene's, plus status under tir: flag)."""
+        return self._s.outputs
+
+    @property
+    def interfaces(self) -> list[tuple[str, str, str]]:
+        """(name, outside, inside) per interface: N points into outside."""
+        return self._s.interfaces
+
+    @property
+    def wavelength_nm(self):
+        return self._s.wavelength_nm
+
+    @property
+    def materials(self) -> dict[str, Material]:
+        return {name: _refract._scene_material(self._s, name) for name in self._s.materials}
+
+    @property
+    def source(self) -> str:
+        return self._s.source
+
+    def __repr__(self) -> str:
+        return f"refract.Scene({self.source!r}, outputs={self.outputs})"
+
+
+def catalogue() -> list[Material]:
+    """The built-in materials (vacuum, air, water, N-BK7, fused-silica, diamond)."""
+    return _refract._catalogue()
+
+
+def material(name: str) -> Material:
+    """A catalogue material by name (ArgumentError listing the names otherwise)."""
+    return _refract._material(name)
+
+
+class Engine:
+    """An OpenCL context, an in-order queue on one device and the programs built for it (once per
+    configuration, cached). Thread-safe: several Python threads may trace through one Engine at
+    once; the GIL is released while a batch runs.
+
+    ``Engine()`` takes the device that REFRACT_DEVICE_TYPE / REFRACT_PLATFORM / REFRACT_DEVICE
+    name, else PoCL's CPU device. ``platform`` (an index, a substring of the platform's name or a
+    vendor alias such as "pocl", "intel", "nvidia"), ``device`` (an index or a substring of the
+    device's name) and ``type`` ("cpu", "gpu", "accelerator", "default", "all") select as those
+    variables do; giving any of them ignores the environment."""
+
+    def __init__(self, platform: str | int | None = None, device: str | int | None = None,
+                 type: str | None = None, *, _native=None):
+        if _native is not None:
+            self._e = _native
+        else:
+            self._e = _refract.Engine(None if platform is None else str(platform),
+                                      None if device is None else str(device), type)
+        self._cl = None  # (pyopencl context, queue) for engines built on them
+
+    @classmethod
+    def from_pyopencl(cls, context, queue) -> "Engine":
+        """An Engine on a user's ``pyopencl.Context`` and ``CommandQueue`` (retained for the
+        Engine's lifetime): ``enqueue_trace`` then traces ``pyopencl.array.Array`` buffers of
+        that context in place."""
+        if queue.context.int_ptr != context.int_ptr:
+            raise ArgumentError("queue belongs to another context than `context`")
+        self = cls(_native=_refract.Engine._from_cl(context.int_ptr, queue.int_ptr))
+        self._cl = (context, queue)
+        return self
+
+    @property
+    def device(self) -> dict:
+        return self._e.device
+
+    @property
+    def zero_copy(self) -> bool:
+        """Whether host arrays are used in place (devices that share host memory)."""
+        return self._e.zero_copy
+
+    @zero_copy.setter
+    def zero_copy(self, on: bool) -> None:
+        self._e.zero_copy = on
+
+    def transfer_stats(self) -> dict[str, int]:
+        """Bytes host-array traces copied to and from the device, and buffers used in place,
+        since the Engine was made (zero-copy traces copy nothing)."""
+        return self._e.transfer_stats()
+
+    def build_stats(self) -> dict:
+        return self._e.build_stats()
+
+    def trace(self, incident, normal, eta1: float | None = None, eta2: float | None = None, *,
+              method: str = "heckbert", form: str = "stable", precision: str = "float",
+              outputs: Sequence[str] | None = None, out: Mapping[str, np.ndarray] | None = None,
+              scene: "Scene | Mapping | str | os.PathLike | None" = None, material1=None,
+              material2=None, wavelength=None, interface=None, fresnel: str | None = None,
+              rays_per_item: int = 0) -> dict[str, np.ndarray]:
+        """Traces rays through an interface; returns {output name: array}.
+
+        ``incident`` I points towards the surface; ``normal`` N points into medium 1 (index
+        ``eta1``); ``eta2`` is the other side's index; a ray with I·N > 0 leaves medium 2
+        (eta = eta2/eta1). status: 0 refracted, 1 TIR (T = 0), 2 invalid input (T = R = 0).
+
+        One of: ``eta1``/``eta2`` (outputs T, R and the status, or ``outputs``' subset of them);
+        ``material1``/``material2`` (catalogue names or indices, with ``wavelength`` (n,) in nm,
+        ``fresnel`` "exact" or "schlick" and any ``outputs``); or ``scene`` (a Scene, a dict or a
+        file; ``interface`` (n,) int32 picks each ray's interface). ``method``: heckbert, whitted,
+        other; ``form``: stable, textbook; ``precision``: float-fast, float, float-correct,
+        mixed, double (float32/float64 as aliases).
+        """
+        incident = _round_to_storage(incident, precision)
+        normal = _round_to_storage(normal, precision)
+        wavelength = _round_to_storage(wavelength, precision)
+        uses_scene = scene is not None or material1 is not None or material2 is not None
+        if not uses_scene:
+            for name, value in (("wavelength", wavelength), ("interface", interface),
+                                ("fresnel", fresnel)):
+                if value is not None:
+                    raise ArgumentError(f"{name} is for scene traces (scene= or material1/2=), "
+                                        "not for eta1/eta2")
+            if eta1 is None or eta2 is None:
+                raise ArgumentError(
+                    ("eta1" if eta1 is None else "eta2") + " is required: the index of medium "
+                    + ("1, the side N points into" if eta1 is None else "2, the other side")
+                    + " (or give material1=/material2= or scene=)")
+            names = DEFAULT_OUTPUTS if outputs is None else tuple(outputs)
+            return self._e._trace(incident, normal, float(eta1), float(eta2), method, form,
+                                  precision, list(names), out, rays_per_item)
+        s = self._scene_for(scene, material1, material2, eta1, eta2, wavelength, outputs,
+                            fresnel)
+        return self._e._trace_scene(s._s, incident, normal, wavelength, interface, method, form,
+                                    precision, out, rays_per_item)
+
+    @staticmethod
+    def _scene_for(scene, material1, material2, eta1, eta2, wavelength, outputs, fresnel):
+        if scene is not None:
+            for name, value in (("material1", material1), ("material2", material2),
+                                ("eta1", eta1), ("eta2", eta2)):
+                if value is not None:
+                    raise ArgumentError(f"{name} cannot be given with scene= (the scene names "
+                                        "its materials)")
+            if outputs is None and fresnel is None:
+                return scene if isinstance(scene, Scene) else Scene(scene)
+            # The scene with these outputs or this Fresnel model in place of its own: the
+            # document is changed and read again, so the same checks apply.
+            if isinstance(scene, Scene):
+                raise ArgumentError("outputs=/fresnel= with a Scene object: give the scene as a "
+                                    "dict or a file to override them")
+            if isinstance(scene, Mapping):
+                doc, source = dict(scene), "scene given as a dict"
+            else:
+                with open(scene, encoding="utf-8") as f:
+                    doc, source = json.load(f), os.fspath(scene)
+            if outputs is not None:
+                doc["outputs"] = list(outputs)
+            if fresnel is not None:
+                doc["fresnel"] = fresnel
+            return Scene(doc, source=source)
+        for name, material_, eta in (("1", material1, eta1), ("2", material2, eta2)):
+            if material_ is not None and eta is not None:
+                raise ArgumentError(f"material{name} and eta{name} both given; give one")
+        m1 = material1 if material1 is not None else eta1
+        m2 = material2 if material2 is not None else eta2
+        if m1 is None or m2 is None:
+            raise ArgumentError("material" + ("1" if m1 is None else "2") + " (or eta"
+                                + ("1" if m1 is None else "2") + ") is required")
+        w_range = None
+        if wavelength is not None:
+            w = np.asarray(wavelength)
+            finite = w[np.isfinite(w)] if w.size else w
+            if finite.size:
+                w_range = (float(finite.min()), float(finite.max()))
+        names = list(DEFAULT_OUTPUTS if outputs is None else outputs)
+        return Scene._wrap(_refract._Scene.interface(m1, m2, w_range, names, fresnel))
+
+    def enqueue_trace(self, incident, normal, eta1: float, eta2: float, *, out=None,
+                      outputs: Sequence[str] | None = None, method: str = "heckbert",
+                      form: str = "stable", precision: str = "float", wait_for=None,
+                      queue=None, rays_per_item: int = 0):
+        """Enqueues a trace of ``pyopencl.array.Array`` rays (of this Engine's context) in place:
+        (n,3), (n,4) or (3,n) arrays of the tier's dtype, as for ``trace``. Waits for the
+        ``wait_for`` events, blocks nothing, and returns ``(outputs, event)``: a dict of
+        pyopencl arrays (``out``'s where given, else new ones on ``queue``) and the kernel's
+        ``pyopencl.Event``. I towards the surface, N into medium 1 (eta1)."""
+        import pyopencl as cl
+        import pyopencl.array as cla
+
+        if self._cl is None:
+            raise ArgumentError("enqueue_trace needs an Engine made with "
+                                "Engine.from_pyopencl(context, queue)")
+        context, own_queue = self._cl
+        queue = queue or own_queue
+        arrays = {"incident": incident, "normal": normal}
+        for name, a in arrays.items():
+            if not isinstance(a, cla.Array):
+                raise ArgumentError(f"{name} is a {type(a).__name__}, not a pyopencl.array.Array")
+        layout, count = _device_layout(incident, "incident")
+        if _device_layout(normal, "normal") != (layout, count):
+            raise ArgumentError(f"incident is {incident.shape} {incident.dtype} but normal is "
+                                f"{normal.shape} {normal.dtype}: give both in one layout and "
+                                "count")
+        dtype = np.float64 if precision in ("double", "float64") else np.float32
+        names = DEFAULT_OUTPUTS if outputs is None else tuple(outputs)
+        out = dict(out or {})
+        for name in out:
+            if name not in names:
+                raise ArgumentError(f"out['{name}'] is given but '{name}' is not among the "
+                                    "outputs traced")
+        kinds = {name: kind for name, kind, _ in _refract.OUTPUT_TABLE}
+        for name in names:
+            if name not in kinds:
+                raise ArgumentError(f"outputs: '{name}' is no output (the outputs are "
+                                    f"{', '.join(OUTPUTS)})")
+            shape = incident.shape if kinds[name] == "vector" else (count,)
+            want = np.uint8 if kinds[name] == "byte" else dtype
+            if name not in out:
+                out[name] = cla.empty(queue, shape, want)
+            elif out[name].shape != shape or out[name].dtype != want:
+                raise ArgumentError(f"out['{name}'] is {out[name].shape} {out[name].dtype}; "
+                                    f"expected {shape} {np.dtype(want)}")
+        buffers = {}
+        for name, a in list(arrays.items()) + list(out.items()):
+            if not a.flags.c_contiguous:
+                raise ArgumentError(f"{name} is not C-contiguous")
+            if a.context.int_ptr != context.int_ptr:
+                raise ArgumentError(f"{name} is a buffer of another OpenCL context")
+            per_ray = a.dtype.itemsize * (a.shape[1] if (a.ndim == 2 and layout != "planar")
+                                          else 1)
+            if a.offset % per_ray:
+                raise ArgumentError(f"{name}'s offset ({a.offset} bytes) is not a whole ray")
+            buffers[name] = (a.base_data.int_ptr, a.offset // per_ray)
+        events = [e.int_ptr for e in (wait_for or [])]
+        event = self._e._enqueue_device(layout, count, count if layout == "planar" else 0,
+                                        buffers, float(eta1), float(eta2), method, form,
+                                        precision, events, queue.int_ptr, rays_per_item)
+        return out, cl.Event.from_int_ptr(event, retain=False)
+
+
+def _device_layout(a, name):
+    if a.ndim == 2 and a.shape[1] in (3, 4):
+        return ("packed" if a.shape[1] == 3 else "xyzw"), a.shape[0]
+    if a.ndim == 2 and a.shape[0] == 3:
+        return "planar", a.shape[1]
+    raise ArgumentError(f"{name} is {a.shape} {a.dtype}: directions are (n,3), (n,4) or (3,n)")
+
+
+_default: Engine | None = None
+_default_lock = threading.Lock()
+
+
+def default_engine() -> Engine:
+    """The Engine refract.trace uses: made on first use (the environment's device), then kept."""
+    global _default
+    with _default_lock:
+        if _default is None:
+            _default = Engine()
+        return _default
+
+
+def trace(incident, normal, eta1: float | None = None, eta2: float | None = None, *,
+          engine: Engine | None = None, **options) -> dict[str, np.ndarray]:
+    """``Engine.trace`` on ``engine`` (default: ``default_engine()``). I points towards the
+    surface, N into medium 1 (index eta1); eta = incident-side / transmitted-side index; status
+    0 refracted, 1 TIR, 2 invalid input. See ``Engine.trace`` for the options."""
+    return (engine or default_engine()).trace(incident, normal, eta1, eta2, **options)
+
+
+from . import dask  # noqa: E402,F401  (refract.dask imports Dask itself only when used)

@@ -1,0 +1,47 @@
+"""refract.dask on a 2-process LocalCluster: bit-identical to a direct call, one Engine per
+worker process, built once and reused."""
+
+import numpy as np
+import pytest
+
+import refract
+from conftest import batch, same_bits
+
+da = pytest.importorskip("dask.array")
+distributed = pytest.importorskip("distributed")
+
+
+@pytest.fixture(scope="module")
+def client():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as c:
+            yield c
+
+
+def test_dask_trace_bit_identical_to_a_direct_call(client):
+    incident, normal = batch("float", n=40000, seed=7)
+    direct = refract.trace(incident, normal, 1.0, 1.5, method="other")
+    r = refract.dask.trace(da.from_array(incident, chunks=(5000, 3)),
+                           da.from_array(normal, chunks=(5000, 3)), 1.0, 1.5, method="other")
+    assert isinstance(r["transmitted"], da.Array)
+    computed = dict(zip(r, client.compute(list(r.values()), sync=True)))
+    for name in refract.DEFAULT_OUTPUTS:
+        assert same_bits(computed[name], direct[name]), name
+    engines = client.run(lambda: __import__("refract.dask").dask.engines_made)
+    assert len(engines) == 2 and all(v <= 1 for v in engines.values())
+    assert sum(engines.values()) >= 1
+
+
+def test_dask_scene_trace(client):
+    incident, normal = batch("double", n=6000, seed=8)
+    w = np.linspace(400, 700, incident.shape[0])
+    options = dict(material1="air", material2="water", outputs=["transmitted", "reflectance"],
+                   precision="double")
+    direct = refract.trace(incident, normal, wavelength=w, **options)
+    r = refract.dask.trace(da.from_array(incident, chunks=(1000, 3)),
+                           da.from_array(normal, chunks=(1000, 3)),
+                           wavelength=da.from_array(w, chunks=1000), **options)
+    computed = dict(zip(r, client.compute(list(r.values()), sync=True)))
+    for name in r:
+        assert same_bits(computed[name], direct[name]), name

@@ -1,0 +1,180 @@
+"""Zero copy (the engine's transfer counters, outputs written in place), the GIL released while a
+batch runs, one Engine from several threads, and errors per bad input with nothing written."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import refract
+from conftest import batch, poisoned, same_bits
+
+
+def test_inputs_read_in_place_and_outputs_written_in_place():
+    e = refract.Engine()
+    assert e.device["host_unified_memory"] and e.zero_copy
+    incident, normal = batch("float", n=5000)
+    n = incident.shape[0]
+    out = {"transmitted": poisoned((n, 3), np.float32), "reflected": poisoned((n, 3), np.float32),
+           "status": poisoned((n,), np.uint8)}
+    before = e.transfer_stats()
+    r = e.trace(incident, normal, 1.0, 1.5, out=out)
+    after = e.transfer_stats()
+    assert after["bytes_uploaded"] == before["bytes_uploaded"] == 0
+    assert after["bytes_read_back"] == 0
+    assert after["buffers_in_place"] - before["buffers_in_place"] == 5  # I, N, T, R, status
+    for name in out:
+        assert r[name] is out[name]  # the caller's arrays, written by the kernel
+    assert not np.isnan(out["transmitted"]).any() and not np.isnan(out["reflected"]).any()
+    assert (out["status"] <= 2).all()
+    # The same values as arrays the package allocates, which are 64-byte aligned.
+    fresh = e.trace(incident, normal, 1.0, 1.5)
+    for name in out:
+        assert fresh[name].ctypes.data % 64 == 0 and fresh[name].flags.owndata is False
+        assert same_bits(fresh[name], out[name])
+    assert e.transfer_stats()["bytes_uploaded"] == 0
+
+
+def test_the_copy_path_is_counted():
+    e = refract.Engine()
+    e.zero_copy = False
+    incident, normal = batch("float", n=1000)
+    e.trace(incident, normal, 1.0, 1.5)
+    s = e.transfer_stats()
+    assert s["bytes_uploaded"] == incident.nbytes + normal.nbytes
+    assert s["bytes_read_back"] == 2 * incident.nbytes + incident.shape[0]
+
+
+def test_gil_released_while_a_batch_runs():
+    e = refract.Engine()
+    incident, normal = batch("float", n=1 << 21)
+    e.trace(incident[:10], normal[:10], 1.0, 1.5)  # built
+    running = threading.Event()
+    done = threading.Event()
+    ticks = []
+
+    def tracer():
+        running.set()
+        e.trace(incident, normal, 1.0, 1.5)
+        done.set()
+
+    t = threading.Thread(target=tracer)
+    t.start()
+    running.wait()
+    # Python code runs in this thread while the other one is inside the trace: with the GIL held
+    # there it could not run at all until the call returned.
+    while not done.is_set():
+        ticks.append(time.perf_counter())
+    t.join()
+    assert len(ticks) > 1000
+
+
+def test_one_engine_from_several_threads():
+    e = refract.Engine()
+    batches = [batch("float", n=20000, seed=s) for s in range(4)]
+    serial = [e.trace(i, n, 1.0, 1.5) for i, n in batches]
+    results = [None] * 4
+    spans = [None] * 4
+
+    def work(k):
+        t0 = time.perf_counter()
+        for _ in range(5):
+            results[k] = e.trace(*batches[k], 1.0, 1.5)
+        spans[k] = (t0, time.perf_counter())
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for k in range(4):
+        for name in refract.DEFAULT_OUTPUTS:
+            assert same_bits(results[k][name], serial[k][name])
+    # The threads' calls overlapped in time.
+    assert max(s for s, _ in spans) < min(e for _, e in spans)
+
+
+N = 10
+GOOD_I = np.tile(np.float32([0.6, 0.0, -0.8]), (N, 1))
+GOOD_N = np.tile(np.float32([0.0, 0.0, 1.0]), (N, 1))
+BAD_INPUTS = {
+    "int dtype": (dict(incident=GOOD_I.astype(np.int32)), "incident.*int32.*float32"),
+    "float16": (dict(incident=GOOD_I.astype(np.float16)), "incident.*float16"),
+    "double under a float tier's out": (dict(precision="double"), "incident.*float64"),
+    "shape (n,2)": (dict(incident=GOOD_I[:, :2].copy()), r"incident is \(10, 2\)"),
+    "1-D": (dict(incident=GOOD_I.reshape(-1)), r"incident is \(30,\)"),
+    "non-contiguous": (dict(incident=np.tile(GOOD_I, (2, 1))[::2]), "not C-contiguous"),
+    "mismatched n": (dict(normal=GOOD_N[:5].copy()), "incident holds 10 rays but normal 5"),
+    "mixed layouts": (dict(normal=np.zeros((N, 4), np.float32)), "give both in one layout"),
+    "list": (dict(incident=GOOD_I.tolist()), "not a NumPy array"),
+    "eta nan": (dict(eta1=float("nan")), "eta1"),
+    "eta negative": (dict(eta2=-1.5), "eta2"),
+    "eta zero": (dict(eta1=0.0), "eta1"),
+    "eta inf": (dict(eta2=float("inf")), "eta2"),
+    "method": (dict(method="snell"), "method='snell': expected one of heckbert, whitted, other"),
+    "form": (dict(form="fast"), "form='fast'"),
+    "precision": (dict(precision="half"), "precision='half'"),
+    "output name": (dict(outputs=("transmitted", "colour")), "'colour' is no output"),
+    "output without fresnel": (dict(outputs=("reflectance",)), "reflectance"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUTS))
+def test_bad_input_raises_and_writes_nothing(case):
+    change, message = BAD_INPUTS[case]
+    args = dict(incident=GOOD_I, normal=GOOD_N, eta1=1.0, eta2=1.5)
+    args.update(change)
+    dtype = np.float64 if args.get("precision") == "double" else np.float32
+    out = {"transmitted": poisoned((N, 3), np.float32)}
+    if "outputs" not in args:
+        args["outputs"] = ("transmitted",)
+    if case == "double under a float tier's out":
+        # float32 rays asked to store double: nothing converts them silently.
+        pass
+    with pytest.raises(refract.ArgumentError, match=message) as info:
+        refract.trace(args.pop("incident"), args.pop("normal"), args.pop("eta1"),
+                      args.pop("eta2"), out=out if "transmitted" in args["outputs"] and
+                      dtype == np.float32 and case != "output name" else None, **args)
+    assert isinstance(info.value, ValueError)
+    assert np.isnan(out["transmitted"]).all(), "nothing is written into out="
+
+
+BAD_OUT = {
+    "dtype": ({"transmitted": np.zeros((N, 3), np.float64)}, r"out\['transmitted'\].*float32"),
+    "shape": ({"transmitted": np.zeros((N, 4), np.float32)}, r"need \(10, 3\)"),
+    "non-contiguous": ({"transmitted": np.zeros((N, 6), np.float32)[:, ::2]}, "C-contiguous"),
+    "read-only": ({"transmitted": np.zeros((N, 3), np.float32)}, "read-only"),
+    "unknown": ({"colour": np.zeros((N, 3), np.float32)}, "no such output"),
+    "not traced": ({"eta": np.zeros(N, np.float32)}, "not among the outputs"),
+    "overlapping": (None, "overlap"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_OUT))
+def test_bad_out_arrays(case):
+    out, message = BAD_OUT[case]
+    status = poisoned((N,), np.uint8)
+    if case == "read-only":
+        out["transmitted"].flags.writeable = False
+    if case == "overlapping":
+        shared = poisoned((N, 3), np.float32)
+        out = {"transmitted": shared, "reflected": shared}
+    out = dict(out, status=status)
+    with pytest.raises(refract.ArgumentError, match=message):
+        refract.trace(GOOD_I, GOOD_N, 1.0, 1.5, out=out)
+    assert (status == 255).all(), "nothing is written into out="
+
+
+def test_error_classes():
+    assert issubclass(refract.ArgumentError, ValueError)
+    assert issubclass(refract.ArgumentError, refract.Error)
+    assert issubclass(refract.OpenCLError, RuntimeError)
+    assert issubclass(refract.BuildError, refract.OpenCLError)
+    assert issubclass(refract.UnsupportedError, RuntimeError)
+    with pytest.raises(refract.ArgumentError, match="eta1 is required"):
+        refract.trace(GOOD_I, GOOD_N)
+    with pytest.raises(refract.ArgumentError, match="scene traces"):
+        refract.trace(GOOD_I, GOOD_N, 1.0, 1.5, fresnel="exact")
+    with pytest.raises(refract.ArgumentError, match="BK7"):
+        refract.trace(GOOD_I, GOOD_N, material1="air", material2="BK7")

@@ -1,0 +1,174 @@
+"""refract.trace against the C++ Engine (bit for bit, every method, form and tier), the CLI, the
+layouts, scenes and materials."""
+
+import itertools
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+import refract
+from conftest import CLI, batch, poisoned, reference_trace, same_bits
+
+METHODS = ("heckbert", "whitted", "other")
+FORMS = ("stable", "textbook")
+TIERS = ("float-fast", "float", "float-correct", "mixed", "double")
+
+
+@pytest.mark.parametrize("method,form,precision", list(itertools.product(METHODS, FORMS, TIERS)))
+def test_bit_identical_to_cpp_engine(tmp_path, engine, method, form, precision):
+    incident, normal = batch(precision)
+    # Air above glass: rays from below leave the glass, and some are totally reflected.
+    r = refract.trace(incident, normal, 1.0, 1.5, method=method, form=form, precision=precision)
+    t, rr, s = reference_trace(tmp_path, incident, normal, 1.0, 1.5, method, form, precision)
+    assert same_bits(r["transmitted"], t)
+    assert same_bits(r["reflected"], rr)
+    assert same_bits(r["status"], s)
+    # The batch has every status.
+    assert set(np.unique(r["status"])) == {0, 1, 2}
+
+
+def test_index_ratio_near_one_bit_identical(tmp_path, engine):
+    incident, normal = batch("float", seed=2)
+    r = refract.trace(incident, normal, 1.0, 1.0 + 2.0**-20)
+    t, rr, s = reference_trace(tmp_path, incident, normal, 1.0, 1.0 + 2.0**-20, "heckbert",
+                               "stable", "float")
+    assert same_bits(r["transmitted"], t) and same_bits(r["reflected"], rr)
+    assert same_bits(r["status"], s)
+
+
+def test_same_files_as_the_cli(tmp_path, engine):
+    incident, normal = batch("float", n=500)
+    np.save(tmp_path / "i.npy", incident)
+    np.save(tmp_path / "n.npy", normal)
+    subprocess.run([str(CLI), "trace", "--incident", str(tmp_path / "i.npy"), "--normal",
+                    str(tmp_path / "n.npy"), "--eta1", "1", "--eta2", "1.5", "--method",
+                    "whitted", "--out", str(tmp_path / "out"), "--quiet"], check=True)
+    r = refract.trace(incident, normal, 1.0, 1.5, method="whitted")
+    for name in refract.DEFAULT_OUTPUTS:
+        assert same_bits(r[name], np.load(tmp_path / "out" / f"{name}.npy")), name
+
+
+def test_float64_inputs_under_a_float_tier_are_rounded_as_the_cli_does(engine):
+    incident, normal = batch("double", n=200)
+    r64 = refract.trace(incident, normal, 1.0, 1.5)
+    r32 = refract.trace(incident.astype(np.float32), normal.astype(np.float32), 1.0, 1.5)
+    assert r64["transmitted"].dtype == np.float32
+    for name in refract.DEFAULT_OUTPUTS:
+        assert same_bits(r64[name], r32[name])
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_xyzw_and_planar_layouts_match_packed(engine, precision):
+    incident, normal = batch(precision, n=1000)
+    packed = refract.trace(incident, normal, 1.0, 1.5, precision=precision)
+    n = incident.shape[0]
+    xyzw_i = np.zeros((n, 4), incident.dtype)
+    xyzw_n = np.zeros((n, 4), incident.dtype)
+    xyzw_i[:, :3], xyzw_n[:, :3] = incident, normal
+    xyzw_i[:, 3] = 7  # ignored
+    x = refract.trace(xyzw_i, xyzw_n, 1.0, 1.5, precision=precision)
+    assert x["transmitted"].shape == (n, 4)
+    assert same_bits(x["transmitted"][:, :3], packed["transmitted"])
+    assert same_bits(x["reflected"][:, :3], packed["reflected"])
+    assert not x["transmitted"][:, 3].any() and not x["reflected"][:, 3].any()
+    p = refract.trace(np.ascontiguousarray(incident.T), np.ascontiguousarray(normal.T), 1.0, 1.5,
+                      precision=precision)
+    assert p["transmitted"].shape == (3, n)
+    assert same_bits(p["transmitted"].T, packed["transmitted"])
+    assert same_bits(p["reflected"].T, packed["reflected"])
+    assert same_bits(p["status"], packed["status"])
+
+
+def test_only_the_outputs_asked_for(engine):
+    incident, normal = batch("float", n=100)
+    r = refract.trace(incident, normal, 1.0, 1.5, outputs=("transmitted",))
+    assert list(r) == ["transmitted"]
+    full = refract.trace(incident, normal, 1.0, 1.5)
+    assert same_bits(r["transmitted"], full["transmitted"])
+
+
+def test_empty_batch(engine):
+    e = np.zeros((0, 3), np.float32)
+    r = refract.trace(e, e, 1.0, 1.5)
+    assert r["transmitted"].shape == (0, 3) and r["status"].shape == (0,)
+
+
+def test_output_names_come_from_the_table():
+    import refract._refract as native
+    assert refract.OUTPUTS == tuple(row[0] for row in native.OUTPUT_TABLE)
+    assert refract.DEFAULT_OUTPUTS == ("transmitted", "reflected", "status")
+
+
+def test_materials_trace_matches_the_cli(tmp_path, engine):
+    incident, normal = batch("float", n=400)
+    n = incident.shape[0]
+    wavelength = np.linspace(400, 700, n, dtype=np.float32)
+    for name, a in (("i", incident), ("n", normal), ("w", wavelength)):
+        np.save(tmp_path / f"{name}.npy", a)
+    outputs = "transmitted,status,reflectance,eta,cos_theta_t"
+    subprocess.run([str(CLI), "trace", "--incident", str(tmp_path / "i.npy"), "--normal",
+                    str(tmp_path / "n.npy"), "--material1", "air", "--material2", "N-BK7",
+                    "--wavelength", str(tmp_path / "w.npy"), "--fresnel", "schlick",
+                    "--outputs", outputs, "--out", str(tmp_path / "out"), "--quiet"],
+                   check=True)
+    r = refract.trace(incident, normal, material1="air", material2="N-BK7",
+                      wavelength=wavelength, fresnel="schlick", outputs=outputs.split(","))
+    assert sorted(r) == sorted(outputs.split(","))
+    for name in r:
+        assert same_bits(r[name], np.load(tmp_path / "out" / f"{name}.npy")), name
+
+
+def test_scene_from_a_dict_and_a_file_with_explain(tmp_path, engine):
+    doc = {
+        "materials": {"glass": 1.5},
+        "interfaces": [{"name": "a", "outside": "air", "inside": "glass"},
+                       {"name": "b", "outside": "water", "inside": "glass"}],
+        "rays": {"sides": "entering"},
+        "outputs": ["transmitted", "reflectance"],
+    }
+    scene = refract.Scene(doc)
+    ex = scene.explain()
+    assert ex["tir_handling"]["value"] == "off" and ex["tir_handling"]["reason"]
+    assert ex["per_ray_interfaces"]["value"] == "on"
+    assert scene.interfaces == [("a", "air", "glass"), ("b", "water", "glass")]
+    (tmp_path / "s.json").write_text(json.dumps(doc))
+    incident, normal = batch("float", n=100)
+    entering = np.einsum("ij,ij->i", incident, normal) < 0
+    incident, normal = np.ascontiguousarray(incident[entering]), np.ascontiguousarray(
+        normal[entering])
+    interface = (np.arange(len(incident)) % 2).astype(np.int32)
+    r1 = refract.trace(incident, normal, scene=doc, interface=interface)
+    r2 = refract.trace(incident, normal, scene=str(tmp_path / "s.json"), interface=interface)
+    assert sorted(r1) == ["reflectance", "transmitted"]
+    for name in r1:
+        assert same_bits(r1[name], r2[name])
+    assert np.all((r1["reflectance"] >= 0) & (r1["reflectance"] <= 1))
+    # Each ray sees its own interface: water|glass reflects less than air|glass.
+    r0 = refract.trace(incident, normal, scene=doc, interface=np.zeros_like(interface))
+    odd = interface == 1
+    assert same_bits(r0["reflectance"][~odd], r1["reflectance"][~odd])
+    graze = r0["reflectance"][odd] < 0.5
+    assert np.all(r1["reflectance"][odd][graze] < r0["reflectance"][odd][graze])
+
+
+def test_materials_as_objects():
+    bk7 = refract.material("N-BK7")
+    assert abs(bk7.index(587.56) - 1.5168) < 1e-4
+    assert [m.name for m in refract.catalogue()][:2] == ["vacuum", "air"]
+    with pytest.raises(refract.ArgumentError, match="N-BK7"):
+        refract.material("BK7")
+    with pytest.raises(refract.ArgumentError, match="range"):
+        bk7.index(100.0)
+
+
+def test_devices_and_engine_selection():
+    ds = refract.devices()
+    assert any(d["library_default"] for d in ds)
+    e = refract.Engine(platform="pocl")
+    assert "Portable" in e.device["platform"]
+    with pytest.raises(refract.ArgumentError, match="no-such-platform"):
+        refract.Engine(platform="no-such-platform")
+    with pytest.raises(refract.ArgumentError, match="cpu, gpu"):
+        refract.Engine(type="tpu")
