@@ -13,4 +13,6 @@ if [[ -f build/opencl-vendors/intel-unavailable.txt ]]; then
 fi
 cd build
 ctest --output-on-failure -j"$(nproc)" --timeout 600 -LE large
+# The Python package as setup installed it into build/venv (tests/python: pytest, ~1 min).
+(cd .. && build/venv/bin/python3 -m pytest -q -p no:cacheprovider tests/python)
 bash ../scripts/robustness.sh

@@ -137,13 +137,13 @@ TraceOptions trace_options(const std::string& method, const std::string& form,
 
 // ---- Arrays ----
 
-ElementType element_type_of(const py::dtype& d) {
-  if (d.is(py::dtype::of<float>())) return ElementType::f32;
-  if (d.is(py::dtype::of<double>())) return ElementType::f64;
-  if (d.is(py::dtype::of<std::uint8_t>())) return ElementType::u8;
-  if (d.is(py::dtype::of<std::int32_t>())) return ElementType::i32;
-  return ElementType::u16;  // never asked for: only the types above are accepted
+/// Dtypes compared by kind and size, not identity: arrays that crossed a pickle (Dask) carry
+/// dtype objects of their own.
+bool same_dtype(const py::dtype& a, const py::dtype& b) {
+  return a.kind() == b.kind() && a.itemsize() == b.itemsize() &&
+         a.attr("isnative").cast<bool>();
 }
+
 py::dtype dtype_of(ElementType t) {
   switch (t) {
     case ElementType::f32:
@@ -199,8 +199,7 @@ py::array checked_array(const py::handle& h, const std::string& name, ElementTyp
     throw ArgumentError(name + " is a " + type_name(h) + ", not a NumPy array");
   py::array a = py::reinterpret_borrow<py::array>(h);
   const py::dtype d = a.dtype();
-  const bool same_type = d.is(dtype_of(want)) && d.attr("byteorder").cast<std::string>() != ">";
-  if (!same_type)
+  if (!same_dtype(d, dtype_of(want)))
     throw ArgumentError(name + " is " + describe(a) + "; expected " +
                         std::string(py::str(dtype_of(want))));
   if (!(a.flags() & py::array::c_style))
@@ -348,13 +347,13 @@ Batch make_batch(const py::handle& incident, const py::handle& normal, const py:
   }
   for (auto& [id, given_array] : made) {
     const ElementInfo<Output>& row = info(id);
+    const ElementType type = row.kind == ElementKind::vector   ? vec
+                             : row.kind == ElementKind::scalar ? scalar
+                                                               : ElementType::u8;
     py::array a;
     if (given_array) {
       a = *given_array;
     } else {
-      const ElementType type = row.kind == ElementKind::vector   ? vec
-                               : row.kind == ElementKind::scalar ? scalar
-                                                                 : ElementType::u8;
       a = aligned_array(type, row.kind == ElementKind::vector
                                   ? vector_shape(layout, n)
                                   : std::vector<py::ssize_t>{py::ssize_t(n)});
@@ -362,7 +361,7 @@ Batch make_batch(const py::handle& incident, const py::handle& normal, const py:
     HostArray& h = b.host[id];
     h.data = a.mutable_data();
     h.size = std::size_t(a.size());
-    h.type = element_type_of(a.dtype());
+    h.type = type;
     b.keep.push_back(a);
     b.results[py::str(std::string(row.name))] = a;
   }
