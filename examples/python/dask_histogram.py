@@ -63,6 +63,8 @@ def main():
         counts = counts.compute()
         seconds = time.perf_counter() - t0
         engines = client.run(lambda: __import__("refract.dask").dask.engines_made)
+        # Peak resident memory of each worker process (KiB on Linux): a few chunks, not the batch.
+        peak_kib = client.run(lambda: __import__("resource").getrusage(0).ru_maxrss)
     critical = math.degrees(math.asin(refract.material("air").index(587.56)
                                       / refract.material("N-BK7").index(587.56)))
     print(f"{n} rays (2^{a.log2_rays}) in chunks of 2^{a.log2_chunk} on {a.workers} worker "
@@ -71,6 +73,8 @@ def main():
     print(f"rays counted: {int(counts.sum())}; largest exit angle bin: "
           f"{edges[np.nonzero(counts)[0].max()]:.0f}-{edges[np.nonzero(counts)[0].max() + 1]:.0f}"
           f" deg (the critical angle of N-BK7 to air at the d line: {critical:.2f} deg)")
+    print(f"peak RSS per worker: {[f'{v / 1024:.0f} MiB' for v in peak_kib.values()]} for "
+          f"{n * 12 * 2 / 2**30:.1f} GiB of incident and transmitted directions in all")
     peak = int(np.argmax(counts))
     print(f"most rays exit at {edges[peak]:.0f}-{edges[peak + 1]:.0f} deg")
     assert int(counts.sum()) == n

@@ -12,6 +12,7 @@
 #include <pybind11/stl.h>
 
 #include <cstdlib>
+#include <sys/mman.h>
 #include <cstring>
 #include <memory>
 #include <optional>
@@ -214,13 +215,21 @@ py::array checked_array(const py::handle& h, const std::string& name, ElementTyp
 }
 
 /// An uninitialised array that Python owns, its data 64-byte aligned (the streaming stores'
-/// condition, and whole cache lines per output).
+/// condition, and whole cache lines per output). Large ones are 2 MiB aligned and advised to use
+/// transparent huge pages, as NumPy does for its own large arrays: first touch of fresh memory
+/// (the kernel's stores) then takes 1/512 of the page faults.
 py::array aligned_array(ElementType type, std::vector<py::ssize_t> shape) {
   std::size_t count = 1;
   for (py::ssize_t s : shape) count *= std::size_t(s);
-  const std::size_t bytes = std::max<std::size_t>(64, (count * size_of(type) + 63) / 64 * 64);
-  void* data = std::aligned_alloc(64, bytes);
+  constexpr std::size_t huge = std::size_t{2} << 20;
+  const std::size_t want = count * size_of(type);
+  const std::size_t alignment = want >= 2 * huge ? huge : 64;
+  const std::size_t bytes = std::max(alignment, (want + alignment - 1) / alignment * alignment);
+  void* data = std::aligned_alloc(alignment, bytes);
   if (!data) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+  if (alignment == huge) madvise(data, bytes, MADV_HUGEPAGE);  // advice only: errors ignored
+#endif
   py::capsule owner(data, [](void* p) { std::free(p); });
   return py::array(dtype_of(type), shape, {}, data, owner);
 }
