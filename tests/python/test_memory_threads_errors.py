@@ -1,6 +1,7 @@
 """Zero copy (the engine's transfer counters, outputs written in place), the GIL released while a
 batch runs, one Engine from several threads, and errors per bad input with nothing written."""
 
+import sys
 import threading
 import time
 
@@ -48,26 +49,34 @@ def test_the_copy_path_is_counted():
 
 def test_gil_released_while_a_batch_runs():
     e = refract.Engine()
-    incident, normal = batch("float", n=1 << 21)
+    incident, normal = batch("float", n=1 << 22)
     e.trace(incident[:10], normal[:10], 1.0, 1.5)  # built
-    running = threading.Event()
+    window = []
     done = threading.Event()
     ticks = []
 
     def tracer():
-        running.set()
+        window.append(time.perf_counter())
         e.trace(incident, normal, 1.0, 1.5)
+        window.append(time.perf_counter())
         done.set()
 
-    t = threading.Thread(target=tracer)
-    t.start()
-    running.wait()
-    # Python code runs in this thread while the other one is inside the trace: with the GIL held
-    # there it could not run at all until the call returned.
-    while not done.is_set():
-        ticks.append(time.perf_counter())
-    t.join()
-    assert len(ticks) > 1000
+    # With a 10 s switch interval the interpreter never takes the GIL from a thread by itself:
+    # this thread can tick between the tracer's two timestamps only if the trace gives the GIL
+    # up. (A trace that kept it would leave no tick inside its window.)
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(10.0)
+    try:
+        t = threading.Thread(target=tracer)
+        t.start()
+        while not done.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0)  # lets the tracer take the GIL to start and to finish
+        t.join()
+    finally:
+        sys.setswitchinterval(interval)
+    inside = [x for x in ticks if window[0] < x < window[1]]
+    assert len(inside) > 0, (len(inside), window[1] - window[0])
 
 
 def test_one_engine_from_several_threads():
