@@ -10,9 +10,9 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <sys/mman.h>
 
 #include <cstdlib>
-#include <sys/mman.h>
 #include <cstring>
 #include <memory>
 #include <optional>
@@ -141,8 +141,7 @@ TraceOptions trace_options(const std::string& method, const std::string& form,
 /// Dtypes compared by kind and size, not identity: arrays that crossed a pickle (Dask) carry
 /// dtype objects of their own.
 bool same_dtype(const py::dtype& a, const py::dtype& b) {
-  return a.kind() == b.kind() && a.itemsize() == b.itemsize() &&
-         a.attr("isnative").cast<bool>();
+  return a.kind() == b.kind() && a.itemsize() == b.itemsize() && a.attr("isnative").cast<bool>();
 }
 
 py::dtype dtype_of(ElementType t) {
