@@ -2,7 +2,8 @@
 # device_functions_source() returns, src/engine/kernel_source.cpp: the number types, then every
 # lane set of the formulas), for users' kernels to #include. KERNEL_DIR: the kernels/ folder.
 set(lane_files types/lanes.h types/vec3.cl layouts/octahedral.cl formulas/reflect.cl
-    formulas/heckbert.cl formulas/whitted.cl formulas/other.cl formulas/fresnel.cl)
+    formulas/heckbert.cl formulas/whitted.cl formulas/other.cl formulas/fresnel.cl
+    formulas/conductor.cl)
 file(READ ${KERNEL_DIR}/types/refract_types.h text)
 set(out "// refract device functions for your own OpenCL kernels. Generated from refract's kernels/.\n")
 string(APPEND out "// Conventions: I points towards the surface; N is unit and points into medium 1 (the side\n")

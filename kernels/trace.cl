@@ -36,11 +36,18 @@
 //   REFRACT_INDICES, REFRACT_PER_RAY_INTERFACE  where the indices come from (indices.cl)
 //   REFRACT_METHOD_NAME, REFRACT_METHOD_WHITTED, REFRACT_NO_TIR, REFRACT_TIR_POLICY,
 //   REFRACT_FRESNEL        the formula and the effects (trace_rays.cl)
+//   REFRACT_CONDUCTOR, REFRACT_ABSORPTION, REFRACT_EFFECT_WAVELENGTH  the interfaces' own
+//                          effects (effect_tables.cl, effects.cl: in the program only where one
+//                          of the first two is set)
 //   REFRACT_FAST, REFRACT_COMPUTE_DOUBLE, REFRACT_STORAGE_DOUBLE  the precision tier
 //                          (refract_types.h)
 // Argument stream_outputs (set per launch, TraceOptions::streaming): 8- and 16-ray work-items
 // write their outputs with streaming stores where every output is 64-byte aligned (and with
 // ordinary whole-vector stores there otherwise; vector_io.cl, REFRACT_STORE_*).
+
+// Whether the interfaces add effects of their own (a conductor, absorption): then effect_tables.cl
+// and effects.cl are part of the program (batch_program_source), and nothing of them otherwise.
+#define REFRACT_EFFECTS (REFRACT_CONDUCTOR || REFRACT_ABSORPTION)
 
 // Whether every ray sees the kernel's eta1 and eta2 (one interface, no dispersion): then the
 // formula's index terms are computed from the arguments, once for each side of the surface (work
@@ -50,22 +57,43 @@
 // One ray: indices, load, trace, store. The whole of a one-ray build, and the tail of the others
 // (which never streams).
 inline void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_real* interfaces,
-                         uint interface_count, ulong plane_stride, refract_real eta1,
-                         refract_real eta2, REFRACT_OUTPUT_PARAMS ulong k) {
+                         uint interface_count, __global const refract_real* effect_table,
+                         ulong plane_stride, refract_real eta1, refract_real eta2,
+                         REFRACT_OUTPUT_PARAMS ulong k) {
   refract_real e1, e2;
   int bad = ray_indices(k, interface_index, wavelength, interfaces, interface_count, eta1, eta2,
                         &e1, &e2);
+#if REFRACT_EFFECTS
+  // The interface's effects (effect_tables.cl, effects.cl): a wavelength outside their table
+  // makes the ray invalid before it is traced.
+  refract_ray_effects fx =
+      ray_effects(k, interface_index, wavelength, effect_table, interface_count);
+  bad |= fx.bad;
+  refract_vec3_x1 i = load_rays_x1(incident, k, plane_stride);
+  refract_vec3_x1 n = load_rays_x1(normal, k, plane_stride);
+  ray_result_x1 o =
+      trace_rays_x1(i, n, e1, e2, bad, REFRACT_SHARED_INDICES,
+                    REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta1, eta2),
+                    REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta2, eta1));
+  if (REFRACT_CONDUCTOR)
+    apply_conductor_x1(&o, i, n, e1, fx.metal_n, fx.metal_k, fx.conductor);
+  if (REFRACT_ABSORPTION)
+    apply_absorption_x1(&o, i, n, fx.alpha_outside, fx.alpha_inside,
+                        (refract_real)path_length[k]);
+#else
   ray_result_x1 o = trace_rays_x1(
       load_rays_x1(incident, k, plane_stride), load_rays_x1(normal, k, plane_stride), e1, e2, bad,
       REFRACT_SHARED_INDICES, REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta1, eta2),
       REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta2, eta1));
+#endif
   store_outputs_x1(REFRACT_OUTPUT_ARGS k, plane_stride, o, REFRACT_STORE_UNALIGNED);
 }
 
 #define REFRACT_OR_ADDRESS(name, NAME, KIND, DEFAULT) | (ulong)name
 
 __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_real* interfaces,
-                            uint interface_count, ulong count, ulong plane_stride,
+                            uint interface_count, __global const refract_real* effect_table,
+                            ulong count, ulong plane_stride,
                             refract_real eta1, refract_real eta2, uint stream_outputs) {
   // Offsets are in rays. Buffers not given are NULL with offset 0 (never dereferenced). The rays,
   // the outputs, then the inputs of the effects: the order the kernel was measured with.
@@ -75,8 +103,8 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
   if (REFRACT_RAYS_PER_ITEM == 1) {
     ulong k = get_global_id(0);
     if (k < count)
-      trace_ray_x1(REFRACT_INPUT_ARGS interfaces, interface_count, plane_stride, eta1, eta2,
-                   REFRACT_OUTPUT_ARGS k);
+      trace_ray_x1(REFRACT_INPUT_ARGS interfaces, interface_count, effect_table, plane_stride,
+                   eta1, eta2, REFRACT_OUTPUT_ARGS k);
   } else {
     // REFRACT_RAYS_PER_ITEM consecutive rays per work-item, one per SIMD lane.
     ulong first = REFRACT_RAYS_PER_ITEM * (ulong)get_global_id(0);
@@ -107,17 +135,50 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
         e2 = refract_vload_v(0, a2);
         bad = refract_int_mask_v(refract_vload_v(0, b));
       }
+#if REFRACT_EFFECTS
+      // The interfaces' effects, gathered ray by ray like the indices.
+      refract_real metal_n[REFRACT_RAYS_PER_ITEM], metal_k[REFRACT_RAYS_PER_ITEM],
+          alpha_out[REFRACT_RAYS_PER_ITEM], alpha_in[REFRACT_RAYS_PER_ITEM],
+          path[REFRACT_RAYS_PER_ITEM];
+      int metal[REFRACT_RAYS_PER_ITEM], fx_bad[REFRACT_RAYS_PER_ITEM];
+      for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j) {
+        refract_ray_effects fx =
+            ray_effects(first + j, interface_index, wavelength, effect_table, interface_count);
+        metal_n[j] = fx.metal_n;
+        metal_k[j] = fx.metal_k;
+        alpha_out[j] = fx.alpha_outside;
+        alpha_in[j] = fx.alpha_inside;
+        metal[j] = fx.conductor ? -1 : 0;
+        fx_bad[j] = fx.bad ? -1 : 0;
+        path[j] = REFRACT_ABSORPTION ? (refract_real)path_length[first + j] : REFRACT_R(0);
+      }
+      bad |= refract_int_mask_v(refract_vload_v(0, fx_bad));
+      refract_vec3_v i = REFRACT_FN(load_rays)(incident, first, plane_stride);
+      refract_vec3_v n = REFRACT_FN(load_rays)(normal, first, plane_stride);
+      REFRACT_FN(ray_result) o = REFRACT_FN(trace_rays)(
+          i, n, e1, e2, bad, REFRACT_SHARED_INDICES,
+          REFRACT_METHOD(_index_terms)((refract_real_v)(eta1), (refract_real_v)(eta2)),
+          REFRACT_METHOD(_index_terms)((refract_real_v)(eta2), (refract_real_v)(eta1)));
+      if (REFRACT_CONDUCTOR)
+        REFRACT_FN(apply_conductor)(&o, i, n, e1, refract_vload_v(0, metal_n),
+                                    refract_vload_v(0, metal_k),
+                                    refract_int_mask_v(refract_vload_v(0, metal)));
+      if (REFRACT_ABSORPTION)
+        REFRACT_FN(apply_absorption)(&o, i, n, refract_vload_v(0, alpha_out),
+                                     refract_vload_v(0, alpha_in), refract_vload_v(0, path));
+#else
       REFRACT_FN(ray_result) o = REFRACT_FN(trace_rays)(
           REFRACT_FN(load_rays)(incident, first, plane_stride),
           REFRACT_FN(load_rays)(normal, first, plane_stride), e1, e2, bad, REFRACT_SHARED_INDICES,
           REFRACT_METHOD(_index_terms)((refract_real_v)(eta1), (refract_real_v)(eta2)),
           REFRACT_METHOD(_index_terms)((refract_real_v)(eta2), (refract_real_v)(eta1)));
+#endif
       REFRACT_FN(store_outputs)(REFRACT_OUTPUT_ARGS first, plane_stride, o, store_kind);
     } else {
       // The last work-item takes the rays left over, one at a time.
       for (ulong k = first; k < count; ++k)
-        trace_ray_x1(REFRACT_INPUT_ARGS interfaces, interface_count, plane_stride, eta1, eta2,
-                     REFRACT_OUTPUT_ARGS k);
+        trace_ray_x1(REFRACT_INPUT_ARGS interfaces, interface_count, effect_table, plane_stride,
+                     eta1, eta2, REFRACT_OUTPUT_ARGS k);
     }
   }
 }

@@ -1,8 +1,9 @@
 // refract-bench-effects: what each effect costs. An effects ladder at 2^24 rays (T only; + R;
 // + TIR handling; + Fresnel Schlick, exact, polarised; + dispersion per-ray formula, tabulated;
-// + per-ray interfaces), kernel-only on device-resident buffers, median of repeated runs; and, for
-// sample scenes that need less, the scene-derived kernel against the everything-on kernel.
-// docs/benchmark.md has a run and its command.
+// + per-ray interfaces; + a conductor among them, n and k per ray from its table; + Beer-Lambert
+// absorption over a per-ray path length), kernel-only on device-resident buffers, median of
+// repeated runs; and, for sample scenes that need less, the scene-derived kernel against the
+// everything-on kernel. docs/benchmark.md has a run and its command.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -17,7 +18,8 @@ namespace {
 
 struct Buffers {
   cl::Buffer incident, normal, transmitted, reflected, status, reflectance, rs, rp, wavelength,
-      interface_index, formula_table, lookup_table, constant_table;
+      interface_index, formula_table, lookup_table, constant_table, transmittance, path_length,
+      effect_table;
 };
 
 double median(std::vector<double> v) {
@@ -47,6 +49,22 @@ std::vector<float> n_bk7_formula_interface() {
     for (double b : f.b) t.push_back(float(b));
     for (double c : f.c) t.push_back(float(c));
   }
+  return t;
+}
+
+/// The effect table of kernels/effect_tables.cl for the ladder's 4 constant interfaces: the
+/// fourth has gold inside (its Johnson & Christy rows, interpolated per ray over 400-700 nm), and
+/// every inside medium absorbs (alpha 0.1/mm).
+std::vector<float> gold_and_absorption_effect_table() {
+  const materials::Material& gold = materials::from_catalogue("gold");
+  constexpr std::size_t header = 4, record = 8, interfaces = 4;
+  std::vector<float> t(header + record * interfaces, 0.0f);
+  t[0] = 400, t[1] = 700;
+  for (std::size_t i = 0; i < interfaces; ++i) t[header + record * i + 4] = 0.1f;
+  t[header + record * 3] = float(gold.nk_nm.size());
+  t[header + record * 3 + 1] = float(t.size());
+  for (const std::vector<double>* column : {&gold.nk_nm, &gold.nk_n, &gold.nk_k})
+    t.insert(t.end(), column->begin(), column->end());
   return t;
 }
 
@@ -120,12 +138,18 @@ int main(int argc, char** argv) {
   std::vector<float> constants = {0, 0, 0, 0};
   for (int i = 0; i < 4; ++i) constants.insert(constants.end(), {1.0f, 1.4f + 0.1f * i});
   b.constant_table = in(constants);
+  std::vector<float> effect_table = gold_and_absorption_effect_table(), path(n);
+  for (std::size_t k = 0; k < n; ++k) path[k] = float(10 * uniform());
+  b.effect_table = in(effect_table);
+  b.path_length = in(path);
+  b.transmittance = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
 
   struct Step {
     const char* name;
     bool r, status, tir, reflectance, polarised;
     FresnelModel fresnel;
     IndexSource indices;
+    bool conductor = false, absorption = false;
   };
   const Step ladder[] = {
       {"T only", false, false, false, false, false, FresnelModel::none, IndexSource::arguments},
@@ -144,6 +168,10 @@ int main(int argc, char** argv) {
        IndexSource::table},
       {"+ per-ray interfaces (4)", true, true, true, true, true, FresnelModel::exact,
        IndexSource::interfaces},
+      {"+ conductor (1 of 4, n,k per ray)", true, true, true, true, true, FresnelModel::exact,
+       IndexSource::interfaces, true},
+      {"+ absorption (transmittance)", true, true, true, true, true, FresnelModel::exact,
+       IndexSource::interfaces, true, true},
   };
   nlohmann::json rows = nlohmann::json::array();
   // Every step's batch and effects first; then rounds in which every step runs once, so that the
@@ -179,6 +207,20 @@ int main(int argc, char** argv) {
       fx.interfaces = b.constant_table;
       fx.interface_count = 4;
       bytes[i] += 4;
+    }
+    if (s.conductor || s.absorption) {
+      // n, k of the conductor at each ray's wavelength (which the ray now carries).
+      fx.conductor = s.conductor;
+      fx.absorption = s.absorption;
+      fx.effect_wavelength = true;
+      fx.effect_table = b.effect_table;
+      batch.wavelength.buffer = b.wavelength;
+      bytes[i] += 4;
+    }
+    if (s.absorption) {
+      batch.path_length.buffer = b.path_length;
+      batch.transmittance.buffer = b.transmittance;
+      bytes[i] += 8;
     }
     engine.enqueue_trace(batch, fx, 1.0, 1.5, ladder_options).wait();  // warm-up and build
   }
@@ -235,10 +277,11 @@ int main(int argc, char** argv) {
                               sized(rs, o.reflectance_s, n),
                               sized(rp, o.reflectance_p, n),
                               sized(eta, o.eta, n),
-                              sized(cos_t, o.cos_theta_t, n)};
+                              sized(cos_t, o.cos_theta_t, n),
+                              {}};
       st.resize(o.status ? n : 0);
       res.status = st;
-      SceneRays<float> rays{in_i, in_n, {}, {}};
+      SceneRays<float> rays{in_i, in_n, {}, {}, {}};
       return time_median([&] { tracer.trace(rays, res); }, repeats);
     };
     if (sc.wavelength_nm || sc.interfaces.size() > 1) continue;  // fixed-index scenes only here

@@ -41,6 +41,18 @@ struct Effects {
   Dispersion dispersion = Dispersion::none;
   /// More than one interface: each ray carries the index of its interface.
   bool per_ray_interfaces = false;
+  /// Some interface has a conductor (metal) inside: its rays are reflected only (status 1, T as
+  /// the TIR policy says) with the conductor's complex-index Fresnel reflectance; rays from
+  /// inside the metal are invalid (status 2).
+  bool conductor = false;
+  /// transmittance is an output: Beer-Lambert exp(-alpha d) over each ray's path_length.
+  bool absorption = false;
+  /// A conductor's n, k or an absorption varies over the rays' wavelengths: the kernel reads
+  /// each ray's wavelength for them (even where the indices are fixed).
+  bool effect_wavelength = false;
+
+  /// Whether the rays carry a wavelength the kernel reads (dispersion, or the effects above).
+  bool needs_wavelength() const { return dispersion != Dispersion::none || effect_wavelength; }
 
   /// The reflected direction R is computed: as an output, or for totally reflected rays under
   /// tir: reflect (T = R) even when R is not an output.
@@ -53,8 +65,8 @@ struct Effects {
 struct REFRACT_SCENE_API Explained {
   Effects effects;
   /// One entry per effect: each output of the table ("transmitted", ..., "cos_theta_t"), then
-  /// "tir_handling", "tir_policy", "fresnel", "dispersion", "per_ray_interfaces": why it is on
-  /// or off.
+  /// "tir_handling", "tir_policy", "fresnel", "dispersion", "per_ray_interfaces", "conductor",
+  /// "absorption", "effect_wavelength": why it is on or off.
   std::vector<std::pair<std::string, std::string>> reasons;
 
   /// The reason given for `effect`; throws refract::Error for a name not in reasons.

@@ -89,6 +89,14 @@ struct REFRACT_ENGINE_API KernelConfig {
   FresnelModel fresnel = FresnelModel::none;
   IndexSource indices = IndexSource::arguments;
   bool per_ray_interface = false;  ///< Rays carry an index into the interface table.
+  /// Conductor (metal) interfaces: their rays are reflected only, with the complex-index
+  /// Fresnel reflectance (EffectInputs::conductor).
+  bool conductor = false;
+  /// Beer-Lambert absorption: the transmittance output over the per-ray path_length.
+  bool absorption = false;
+  /// The effect table is read at each ray's wavelength (a conductor's n, k or an absorption
+  /// that varies with it).
+  bool effect_wavelength = false;
   bool operator==(const KernelConfig&) const = default;
   /// The OpenCL build options that select this configuration.
   std::string build_options() const;
@@ -199,6 +207,16 @@ struct EffectInputs {
   IndexSource indices = IndexSource::arguments;
   cl::Buffer interfaces;  ///< The interface table, in the tier's arithmetic type.
   std::uint32_t interface_count = 0;
+  /// Some interface is a conductor: its rays get status 1 (no transmitted ray; T as the TIR
+  /// policy says) and the conductor's Fresnel reflectance; rays from inside it status 2.
+  bool conductor = false;
+  /// Beer-Lambert absorption over the batch's path_length: the transmittance output.
+  bool absorption = false;
+  /// The effect table depends on the wavelength: the batch's wavelength is read for it.
+  bool effect_wavelength = false;
+  /// The effect table (kernels/effect_tables.cl), in the tier's arithmetic type, with one
+  /// entry per interface (interface_count, or 1): needed with conductor or absorption.
+  cl::Buffer effect_table;
 };
 
 /// Time spent building programs, for reports (cold: first build in this process).

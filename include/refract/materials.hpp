@@ -66,17 +66,47 @@ REFRACT_SCENE_API bool same_formula(const DispersionFormula& x, const Dispersion
 /// Sellmeier formula evaluated at a pole or below its resonances may return NaN.
 REFRACT_SCENE_API double evaluate(const DispersionFormula& f, double lambda_nm);
 
+/// The complex index n + ik of a conductor at one vacuum wavelength (k >= 0: the wave decays
+/// into the metal as exp(-2 pi k z / lambda)).
+struct ComplexIndex {
+  double n, k;
+};
+
+/// How Beer-Lambert absorption in a dielectric is given: alpha = per_mm + 4 pi kappa / lambda
+/// (lambda in mm), in 1/mm; a path of d mm transmits exp(-alpha d) of the power.
+struct Absorption {
+  double per_mm = 0;  ///< The absorption coefficient alpha itself, 1/mm (wavelength-independent).
+  double kappa = 0;   ///< The imaginary part of the index (alpha = 4 pi kappa / lambda).
+  bool any() const { return per_mm != 0 || kappa != 0; }
+  /// alpha in 1/mm at vacuum wavelength lambda_nm.
+  double alpha_per_mm(double lambda_nm) const {
+    return per_mm + 4 * 3.14159265358979323846 * kappa / (lambda_nm * 1e-6);
+  }
+  bool operator==(const Absorption&) const = default;
+};
+
 struct REFRACT_SCENE_API Material {
   std::string name;
   DispersionFormula formula;
   double min_nm, max_nm;  ///< Validity range (inclusive); a constant is valid everywhere.
   std::string source;     ///< Citation of the formula and its coefficients.
+  /// A conductor (metal): n + ik tabulated at increasing vacuum wavelengths (nm), linearly
+  /// interpolated in between (min_nm, max_nm are the first and last); empty for a dielectric.
+  /// A conductor has no transmitted ray: its `formula` (the constant 1) is never evaluated.
+  std::vector<double> nk_nm, nk_n, nk_k;
+  /// Beer-Lambert absorption of a dielectric (none by default); conductors have none.
+  Absorption absorption;
 
-  /// The index at vacuum wavelength lambda_nm. Throws refract::ArgumentError naming the material
-  /// and its validity range if lambda_nm is outside it or not finite, and if the formula gives
-  /// a non-finite or non-positive index there.
+  bool is_conductor() const { return !nk_nm.empty(); }
+  /// A conductor's n + ik at lambda_nm, interpolated as the kernels do. Throws ArgumentError
+  /// naming the material for a dielectric or a wavelength outside the table.
+  ComplexIndex complex_index(double lambda_nm) const;
+
+  /// The index at vacuum wavelength lambda_nm (a conductor's: the real part n). Throws
+  /// refract::ArgumentError naming the material and its validity range if lambda_nm is outside it
+  /// or not finite, and if the formula gives a non-finite or non-positive index there.
   double index(double lambda_nm) const;
-  /// Whether the index is the same at every wavelength.
+  /// Whether the index (a conductor's n + ik) is the same at every wavelength.
   bool is_constant() const;
   /// Whether lambda_nm lies in [min_nm, max_nm].
   bool valid_at(double lambda_nm) const;
@@ -101,15 +131,23 @@ REFRACT_SCENE_API Material gas(std::string name, std::span<const double> B,
                                std::span<const double> C, double min_nm, double max_nm,
                                std::string source);
 
+/// A conductor from a table of n, k at increasing vacuum wavelengths (nm); one row is a constant
+/// n + ik valid at every wavelength. n > 0, k >= 0, all finite.
+REFRACT_SCENE_API Material conductor(std::string name, std::vector<double> nm,
+                                     std::vector<double> n, std::vector<double> k,
+                                     std::string source);
+
 // ---- Catalogue ----
 
-/// The built-in materials, in this order: vacuum, air, water, N-BK7, fused-silica, diamond.
+/// The built-in materials, in this order: vacuum, air, water, N-BK7, fused-silica, diamond, and
+/// the conductors gold, silver, copper (Johnson & Christy 1972) and aluminium (Rakic 1995),
+/// tabulated over the visible range (src/scene/metal_tables.cpp cites the tables).
 REFRACT_SCENE_API const std::vector<Material>& catalogue();
 /// The catalogue material of that exact name, or nullptr.
 REFRACT_SCENE_API const Material* find_in_catalogue(std::string_view name);
 /// The catalogue material of that exact name; throws ArgumentError listing the names.
 REFRACT_SCENE_API const Material& from_catalogue(std::string_view name);
-/// "vacuum, air, water, N-BK7, fused-silica, diamond".
+/// "vacuum, air, water, N-BK7, fused-silica, diamond, gold, silver, copper, aluminium".
 REFRACT_SCENE_API std::string catalogue_names();
 
 // ---- Index over a wavelength range ----

@@ -20,18 +20,25 @@
 #define REFRACT_OUTPUTS(X)                                                                    \
   X(transmitted, TRANSMITTED, VECTOR, 1)     /* T: unit, zero under TIR or invalid input */  \
   X(reflected, REFLECTED, VECTOR, 1)         /* R: unit, zero for invalid input */           \
-  X(status, STATUS, BYTE, 1)                 /* 0 refracted, 1 TIR, 2 invalid input */       \
-  X(reflectance, REFLECTANCE, SCALAR, 0)     /* unpolarised Fresnel reflectance, 1 under TIR */ \
+  X(status, STATUS, BYTE, 1)  /* 0 refracted, 1 no transmitted ray (TIR, or a conductor:     \
+                                metal interfaces reflect only), 2 invalid input (or a ray from \
+                                inside a conductor) */                                          \
+  X(reflectance, REFLECTANCE, SCALAR, 0)     /* unpolarised Fresnel reflectance, 1 under TIR; \
+                                                a conductor's from its complex index */        \
   X(reflectance_s, REFLECTANCE_S, SCALAR, 0) /* |r_s|^2 (exact Fresnel) */                   \
   X(reflectance_p, REFLECTANCE_P, SCALAR, 0) /* |r_p|^2 (exact Fresnel) */                   \
-  X(eta, ETA, SCALAR, 0)                     /* eta_i/eta_t the ray saw, 0 if invalid */      \
-  X(cos_theta_t, COS_THETA_T, SCALAR, 0)     /* cos(theta_t), 0 under TIR or invalid input */
+  X(eta, ETA, SCALAR, 0)                     /* eta_i/eta_t the ray saw (a conductor: eta_i/n, \
+                                                n its real part), 0 if invalid */              \
+  X(cos_theta_t, COS_THETA_T, SCALAR, 0)     /* cos(theta_t), 0 without T or invalid input */  \
+  X(transmittance, TRANSMITTANCE, SCALAR, 0) /* Beer-Lambert exp(-alpha path_length) in the   \
+                                                medium T enters; 0 without T or invalid */
 
 #define REFRACT_INPUTS(X)                                                          \
   X(incident, INCIDENT, VECTOR, 1)           /* I, towards the surface */          \
   X(normal, NORMAL, VECTOR, 1)               /* N, into medium 1 */                \
   X(wavelength, WAVELENGTH, SCALAR, 0)       /* vacuum wavelength in nm */         \
-  X(interface_index, INTERFACE_INDEX, INDEX, 0) /* index into the interface table */
+  X(interface_index, INTERFACE_INDEX, INDEX, 0) /* index into the interface table */ \
+  X(path_length, PATH_LENGTH, SCALAR, 0)     /* mm T travels in its medium (transmittance) */
 
 /* Bit numbers in REFRACT_OUTPUT_MASK (a build option: the outputs a kernel writes). */
 #define REFRACT_OUTPUT_BIT_ENUMERATOR(name, NAME, KIND, DEFAULT) REFRACT_OUTPUT_BIT_##NAME,

@@ -13,6 +13,7 @@
 #include <span>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 #include "refract/effects.hpp"
 #include "refract/engine.hpp"
@@ -29,6 +30,9 @@ struct SceneRays {
   std::span<const Real> wavelength_nm;
   /// Index into the scene's interfaces, one per ray: required where it has several.
   std::span<const std::int32_t> interface_index;
+  /// mm the transmitted ray travels in the medium it enters, one per ray: required where the
+  /// scene asks for transmittance (Beer-Lambert absorption).
+  std::span<const Real> path_length_mm;
 };
 
 namespace detail {
@@ -76,6 +80,8 @@ class REFRACT_SCENE_API SceneTracer {
   /// into its interfaces (several interfaces).
   bool needs_wavelength() const { return needs_wavelength_; }
   bool needs_interface_index() const { return needs_interface_index_; }
+  /// Whether the rays carry a path length (the scene asks for transmittance).
+  bool needs_path_length() const { return effects_.absorption; }
   /// The one pair of indices (eta1 = outside, eta2 = inside) every ray sees where the scene has
   /// one interface and no dispersion, as the kernel receives them (rounded to float for the
   /// float tiers); nullopt where the indices come from a table.
@@ -95,6 +101,9 @@ class REFRACT_SCENE_API SceneTracer {
  private:
   SceneTracer(Engine& engine, scene::Scene scene, std::optional<effects::Explained> analysis,
               const TraceOptions& options, bool everything);
+  /// The effect table of kernels/effect_tables.cl (conductors, absorption), at fixed_nm or,
+  /// where per_wavelength, over the scene's wavelength range.
+  std::vector<double> effect_table(double fixed_nm, bool per_wavelength) const;
   /// Checks that exactly the per-ray inputs and outputs the scene uses are present.
   void check_present(const PerInput<bool>& inputs, const Outputs& outputs, std::size_t n) const;
 

@@ -989,7 +989,7 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
   // What the scene's analysis says the rays must carry, checked before the device is opened; the
   // tracer takes this analysis instead of running it again.
   effects::Explained analysis = effects::analyse(s);
-  const bool needs_wavelength = analysis.effects.dispersion != Dispersion::none;
+  const bool needs_wavelength = analysis.effects.needs_wavelength();
   const bool needs_interface_index = analysis.effects.per_ray_interfaces;
   if (!w.given && needs_wavelength && args.has_generate && s.wavelength_nm) {
     // Generated rays get generated wavelengths: uniform over the scene's range.

@@ -137,8 +137,11 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
   }
   // Rejects inconsistent effects and bad options before anything runs. An empty batch has no
   // per-ray arrays to give: it is checked as if it held those the effects read.
-  if (n == 0)
-    present.wavelength = fx.indices == IndexSource::formula || fx.indices == IndexSource::table;
+  if (n == 0) {
+    present.wavelength = fx.indices == IndexSource::formula || fx.indices == IndexSource::table ||
+                         fx.effect_wavelength;
+    present.path_length = fx.absorption;
+  }
   (void)config_for(options, layout, n > 0 ? outs : Outputs{}, fx, present);
   if (n == 0) return;
 

@@ -40,6 +40,12 @@ void KernelConfig::check() const {
     throw ArgumentError(
         "KernelConfig::per_ray_interface needs indices from an interface or dispersion table, "
         "not IndexSource::arguments");
+  if (outputs.transmittance && !absorption)
+    throw ArgumentError("KernelConfig: the transmittance output needs absorption");
+  if (effect_wavelength && !conductor && !absorption)
+    throw ArgumentError(
+        "KernelConfig::effect_wavelength reads the effect table, which only conductor and "
+        "absorption have");
 }
 
 std::uint64_t KernelConfig::key() const {
@@ -57,6 +63,9 @@ std::uint64_t KernelConfig::key() const {
   put(static_cast<std::uint64_t>(fresnel), 2);
   put(static_cast<std::uint64_t>(indices), 2);
   put(per_ray_interface ? 1 : 0, 1);
+  put(conductor ? 1 : 0, 1);
+  put(absorption ? 1 : 0, 1);
+  put(effect_wavelength ? 1 : 0, 1);
   return k;
 }
 
@@ -81,6 +90,9 @@ std::string KernelConfig::build_options() const {
   o += number("FRESNEL", fresnel);
   o += number("INDICES", indices);
   o += flag("PER_RAY_INTERFACE", per_ray_interface);
+  o += flag("CONDUCTOR", conductor);
+  o += flag("ABSORPTION", absorption);
+  o += flag("EFFECT_WAVELENGTH", effect_wavelength);
   switch (precision) {
     case Precision::float_fast:
       // What -cl-fast-relaxed-math means by the specification, spelled out: Intel's CPU runtime

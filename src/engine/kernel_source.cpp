@@ -24,8 +24,9 @@ namespace {
 // The files of one lane set that refract_device.h hands out too, in dependency order: compiled
 // once per lane count (see kernels/types/lanes.h).
 constexpr std::string_view kDeviceLaneFiles[] = {
-    "types/lanes.h",        "types/vec3.cl",       "layouts/octahedral.cl", "formulas/reflect.cl",
-    "formulas/heckbert.cl", "formulas/whitted.cl", "formulas/other.cl",     "formulas/fresnel.cl"};
+    "types/lanes.h",       "types/vec3.cl",        "layouts/octahedral.cl",
+    "formulas/reflect.cl", "formulas/heckbert.cl", "formulas/whitted.cl",
+    "formulas/other.cl",   "formulas/fresnel.cl",  "formulas/conductor.cl"};
 
 std::string with_line_marker(std::string_view name) {
   // Build logs then name the kernel file and line, not a position in the concatenation.
@@ -99,10 +100,17 @@ std::string batch_program_source(const KernelConfig& config) {
        {"types/refract_types.h", "orientation.h", "outputs.h", "layouts/vector_io.cl"})
     s += with_line_marker(f);
   // Lane set 1 always (one-ray builds and the tail of the others), then the work-item's width.
-  s += lane_set(1, {"trace_rays.cl", layout_file, "outputs.cl"});
+  // The interfaces' own effects (a conductor, absorption) only where the build has them.
+  const bool effects = config.conductor || config.absorption;
+  const std::initializer_list<std::string_view> plain = {"trace_rays.cl", layout_file,
+                                                         "outputs.cl"},
+                                                with_effects = {"trace_rays.cl", layout_file,
+                                                                "outputs.cl", "effects.cl"};
+  s += lane_set(1, effects ? with_effects : plain);
   if (config.rays_per_item != 1)
-    s += lane_set(config.rays_per_item, {"trace_rays.cl", layout_file, "outputs.cl"});
+    s += lane_set(config.rays_per_item, effects ? with_effects : plain);
   s += with_line_marker("indices.cl");
+  if (effects) s += with_line_marker("effect_tables.cl");
   s += with_line_marker("trace.cl");
   return s;
 }

@@ -24,7 +24,7 @@ std::size_t buffer_bytes(const cl::Buffer& b) {
 
 /// The kernel's arguments in the order of its parameters (kernels/trace.cl): a buffer and its
 /// offset for every input and every output of the table, then the interface table, its size,
-/// the count, the plane stride, the two indices and the streaming flag.
+/// the effect table, the count, the plane stride, the two indices and the streaming flag.
 void set_kernel_args(Engine::Impl::PooledKernel& k, const DeviceBatch& b, const EffectInputs& fx,
                      double eta1, double eta2, Precision precision, bool stream) {
   cl_uint a = 0;
@@ -37,6 +37,7 @@ void set_kernel_args(Engine::Impl::PooledKernel& k, const DeviceBatch& b, const 
   for (const auto& row : output_table) view_arg(b[row.id]);
   k.set(a++, fx.interfaces);
   k.set(a++, static_cast<cl_uint>(fx.interface_count));
+  k.set(a++, fx.effect_table);
   k.set(a++, static_cast<cl_ulong>(b.count));
   k.set(a++, static_cast<cl_ulong>(b.plane_stride != 0 ? b.plane_stride : b.count));
   if (needs_fp64(precision)) {
@@ -93,6 +94,27 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   c.fresnel = fx.fresnel;
   c.indices = fx.indices;
   c.per_ray_interface = present.interface_index;
+  c.conductor = fx.conductor;
+  c.absorption = fx.absorption;
+  c.effect_wavelength = fx.effect_wavelength;
+  if ((fx.conductor || fx.absorption) && fx.effect_table() == nullptr)
+    throw ArgumentError(
+        "conductor and absorption need the effect table (EffectInputs::effect_table)");
+  if (fx.effect_wavelength && !fx.conductor && !fx.absorption)
+    throw ArgumentError(
+        "EffectInputs::effect_wavelength is set but neither conductor nor absorption reads the "
+        "effect table");
+  if (fx.effect_wavelength && !present.wavelength)
+    throw ArgumentError(
+        "the effect table depends on the wavelength (EffectInputs::effect_wavelength): the "
+        "batch needs its wavelength");
+  if (outputs.transmittance && !fx.absorption)
+    throw ArgumentError("the transmittance output needs EffectInputs::absorption");
+  if (fx.absorption != present.path_length)
+    throw ArgumentError(fx.absorption ? "absorption needs the batch's path_length (one per ray)"
+                                      : "the batch has a path_length but absorption is off");
+  if (fx.absorption && !outputs.transmittance)
+    throw ArgumentError("EffectInputs::absorption computes the transmittance output: give it");
   if (fx.tir_policy == TirPolicy::flag)
     throw ArgumentError(
         "EffectInputs::tir_policy is flag, a scene's policy: a kernel takes TirPolicy::zero "
@@ -111,7 +133,7 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   const bool dispersive = fx.indices == IndexSource::formula || fx.indices == IndexSource::table;
   if (dispersive && !present.wavelength)
     throw ArgumentError("dispersion (IndexSource formula or table) needs the batch's wavelength");
-  if (!dispersive && present.wavelength)
+  if (!dispersive && present.wavelength && !fx.effect_wavelength)
     throw ArgumentError(
         "the batch has a wavelength but the indices do not depend on it (IndexSource "
         "arguments or interfaces)");

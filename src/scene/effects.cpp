@@ -85,8 +85,10 @@ Explained analyse(const Scene& s) {
   std::set<std::string> used;
   for (const auto& f : s.interfaces) used.insert(f.outside), used.insert(f.inside);
   std::vector<std::string> dispersive;
+  // A conductor's n + ik are the conductor effect's (below), not a dispersion of the indices.
   for (const auto& name : used)
-    if (!s.material(name).is_constant()) dispersive.push_back(name);
+    if (!s.material(name).is_constant() && !s.material(name).is_conductor())
+      dispersive.push_back(name);
   auto names = [](const std::vector<std::string>& v) {
     std::string t;
     for (const auto& n : v) t += (t.empty() ? "" : ", ") + n;
@@ -133,6 +135,11 @@ Explained analyse(const Scene& s) {
   for (const auto& f : s.interfaces) {
     const mat::Material& out = s.material(f.outside);
     const mat::Material& in = s.material(f.inside);
+    if (in.is_conductor()) {
+      tir_why += (tir_why.empty() ? "" : "; ") + ("interface '" + f.name + "' ") +
+                 "has a conductor inside (" + f.inside + "): no transmitted ray to test";
+      continue;
+    }
     std::vector<std::pair<bool, std::string>> ways;
     if (s.sides != Scene::Sides::leaving)
       ways.push_back(tir_possible(out, in, w, "entering " + f.outside + " -> " + f.inside));
@@ -153,9 +160,72 @@ Explained analyse(const Scene& s) {
       tir_why;
   e.tir_policy = s.tir;
 
+  // ---- Conductors: interfaces with a metal inside ----
+  std::string conductor_why, effect_wavelength_why;
+  for (const auto& f : s.interfaces) {
+    const mat::Material& in = s.material(f.inside);
+    if (!in.is_conductor()) continue;
+    e.conductor = true;
+    const mat::ComplexIndex lo = in.complex_index(w.lo), hi = in.complex_index(w.hi);
+    conductor_why +=
+        (conductor_why.empty() ? "" : "; ") +
+        ("interface '" + f.name + "': " + f.inside + " inside, n + ik = " + fmt(lo.n, 4) + " + " +
+         fmt(lo.k, 4) + "i at " + fmt(w.lo) + " nm");
+    if (s.wavelength_nm && s.wavelength_nm->second > s.wavelength_nm->first && !in.is_constant()) {
+      e.effect_wavelength = true;
+      const mat::ComplexIndex top = in.complex_index(s.wavelength_nm->second);
+      conductor_why += " to " + fmt(top.n, 4) + " + " + fmt(top.k, 4) + "i at " +
+                       fmt(s.wavelength_nm->second) + " nm (" + std::to_string(in.nk_nm.size()) +
+                       "-row table interpolated per ray; source: " + in.source + ")";
+      effect_wavelength_why += (effect_wavelength_why.empty() ? "" : "; ") + f.inside +
+                               "'s n, k vary over the rays' wavelengths";
+    } else {
+      (void)hi;
+      conductor_why += " (source: " + in.source + ")";
+    }
+  }
+  conductor_why =
+      e.conductor
+          ? "rays entering a conductor are reflected only (status 1, T as the tir policy says, "
+            "exact complex-index Fresnel), rays from inside one are invalid (status 2): " +
+                conductor_why
+          : "every interface is between dielectrics";
+
+  // ---- Absorption: Beer-Lambert where the transmittance is asked for ----
+  std::string absorbing;
+  for (const auto& name : used) {
+    const mat::Material& m = s.material(name);
+    if (!m.absorption.any()) continue;
+    absorbing += (absorbing.empty() ? "" : ", ") + name +
+                 " alpha = " + fmt(m.absorption.alpha_per_mm(w.lo), 4) + "/mm at " + fmt(w.lo) +
+                 " nm";
+  }
+  std::string absorption_why;
+  if (!s.wants("transmittance")) {
+    absorption_why = "transmittance is not listed in outputs";
+    if (!absorbing.empty()) absorption_why += " (absorbing: " + absorbing + ")";
+  } else {
+    e.absorption = true;
+    absorption_why =
+        "transmittance is asked for: exp(-alpha path_length) per ray in the medium T "
+        "enters; " +
+        (absorbing.empty() ? std::string("no medium absorbs (transmittance 1)")
+                           : "absorbing: " + absorbing);
+    if (s.wavelength_nm && s.wavelength_nm->second > s.wavelength_nm->first)
+      for (const auto& name : used)
+        if (s.material(name).absorption.kappa != 0) {
+          e.effect_wavelength = true;
+          effect_wavelength_why += (effect_wavelength_why.empty() ? "" : "; ") + name +
+                                   "'s alpha = 4 pi kappa/lambda varies over the rays' wavelengths";
+        }
+  }
+  if (effect_wavelength_why.empty())
+    effect_wavelength_why = "no effect of an interface varies with the rays' wavelength";
+
   // ---- Outputs ----
   for (const auto& row : output_table) e.outputs.set(row.id, s.wants(row.name));
-  e.outputs.status = e.outputs.status || (e.tir_handling && s.tir == TirPolicy::flag);
+  e.outputs.status =
+      e.outputs.status || ((e.tir_handling || e.conductor) && s.tir == TirPolicy::flag);
   for (const auto& row : output_table) {
     std::string why = listed(s.wants(row.name));
     if (row.id == Output::reflected && !e.outputs.reflected && s.tir == TirPolicy::reflect)
@@ -199,6 +269,8 @@ Explained analyse(const Scene& s) {
                             : (s.fresnel ? "reflectance is asked for with fresnel: exact"
                                          : "reflectance is asked for; exact is the default");
   }
+  if (e.fresnel != FresnelModel::none && e.conductor)
+    fresnel_why += "; conductors always get the exact complex-index equations";
   if (e.fresnel != FresnelModel::none && e.tir_handling)
     fresnel_why += "; totally reflected rays get reflectance 1";
   say("fresnel", fresnel_why);
@@ -210,6 +282,9 @@ Explained analyse(const Scene& s) {
                                 ? std::to_string(s.interfaces.size()) +
                                       " interfaces: each ray carries the index of its interface"
                                 : "one interface: its two indices apply to every ray");
+  say("conductor", conductor_why);
+  say("absorption", absorption_why);
+  say("effect_wavelength", effect_wavelength_why);
   return x;
 }
 
@@ -221,6 +296,9 @@ std::string value_of(const Effects& e, std::string_view name) {
   if (name == "fresnel") return std::string(to_string(e.fresnel));
   if (name == "dispersion") return std::string(to_string(e.dispersion));
   if (name == "per_ray_interfaces") return on(e.per_ray_interfaces);
+  if (name == "conductor") return on(e.conductor);
+  if (name == "absorption") return on(e.absorption);
+  if (name == "effect_wavelength") return on(e.effect_wavelength);
   throw Error("no effect named '" + std::string(name) + "'");
 }
 

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <limits>
 
+#include "metal_tables.hpp"
 #include "refract/error.hpp"
 
 namespace refract::materials {
@@ -56,7 +57,13 @@ void check_terms(const std::string& name, const char* model, std::span<const dou
 Material make(std::string name, DispersionFormula f, double min_nm, double max_nm,
               std::string source) {
   check_range(name, min_nm, max_nm);
-  return Material{std::move(name), f, min_nm, max_nm, std::move(source)};
+  Material m;
+  m.name = std::move(name);
+  m.formula = f;
+  m.min_nm = min_nm;
+  m.max_nm = max_nm;
+  m.source = std::move(source);
+  return m;
 }
 
 std::vector<Material> build_catalogue() {
@@ -98,6 +105,16 @@ std::vector<Material> build_catalogue() {
   m.push_back(sellmeier("diamond", diamond_B, diamond_C, 226, 760,
                         "F. Peter, Z. Phys. 15, 358-368 (1923), as quoted in Handbook of Optics, "
                         "3rd ed., vol. 4 (McGraw-Hill 2009); room temperature"));
+
+  for (const detail::MetalTable& t : detail::metal_tables()) {
+    std::vector<double> nm, n, k;
+    for (const detail::MetalRow& row : t.rows) {
+      nm.push_back(row.um * 1000);
+      n.push_back(row.n);
+      k.push_back(row.k);
+    }
+    m.push_back(conductor(t.name, std::move(nm), std::move(n), std::move(k), t.source));
+  }
   return m;
 }
 
@@ -152,6 +169,7 @@ double Material::index(double lambda_nm) const {
   if (!valid_at(lambda_nm))
     throw ArgumentError("material '" + name + "': wavelength " + number(lambda_nm) +
                         " nm is outside its validity range " + range_text() + " (" + source + ")");
+  if (is_conductor()) return complex_index(lambda_nm).n;
   const double n = evaluate(formula, lambda_nm);
   if (!std::isfinite(n) || !(n > 0))
     throw ArgumentError("material '" + name + "': the formula gives index " + number(n) + " at " +
@@ -161,7 +179,23 @@ double Material::index(double lambda_nm) const {
   return n;
 }
 
+ComplexIndex Material::complex_index(double lambda_nm) const {
+  if (!is_conductor())
+    throw ArgumentError("material '" + name + "' is a dielectric: it has no complex index table");
+  if (!valid_at(lambda_nm))
+    throw ArgumentError("material '" + name + "': wavelength " + number(lambda_nm) +
+                        " nm is outside its n, k table " + range_text() + " (" + source + ")");
+  const std::size_t rows = nk_nm.size();
+  if (rows == 1) return {nk_n[0], nk_k[0]};
+  // The interval [nk_nm[j], nk_nm[j + 1]] holding lambda, as the kernel finds it.
+  std::size_t j = 0;
+  while (j + 2 < rows && lambda_nm > nk_nm[j + 1]) ++j;
+  const double t = (lambda_nm - nk_nm[j]) / (nk_nm[j + 1] - nk_nm[j]);
+  return {nk_n[j] + t * (nk_n[j + 1] - nk_n[j]), nk_k[j] + t * (nk_k[j + 1] - nk_k[j])};
+}
+
 bool Material::is_constant() const {
+  if (is_conductor()) return nk_nm.size() == 1;
   if (formula.kind == static_cast<std::int32_t>(FormulaKind::constant)) return true;
   for (int i = 0; i < std::clamp(formula.terms, 0, max_terms); ++i)
     if (formula.b[i] != 0) return false;
@@ -210,6 +244,30 @@ Material gas(std::string name, std::span<const double> B, std::span<const double
   std::copy(B.begin(), B.end(), f.b);
   std::copy(C.begin(), C.end(), f.c);
   return make(std::move(name), f, min_nm, max_nm, std::move(source));
+}
+
+Material conductor(std::string name, std::vector<double> nm, std::vector<double> n,
+                   std::vector<double> k, std::string source) {
+  if (nm.empty() || n.size() != nm.size() || k.size() != nm.size())
+    reject(name, "a conductor needs one n and one k per wavelength, at least one row (got " +
+                     std::to_string(nm.size()) + " wavelengths, " + std::to_string(n.size()) +
+                     " n, " + std::to_string(k.size()) + " k)");
+  for (std::size_t i = 0; i < nm.size(); ++i) {
+    if (!std::isfinite(n[i]) || !(n[i] > 0) || !std::isfinite(k[i]) || !(k[i] >= 0))
+      reject(name, "row " + std::to_string(i) + ": n = " + number(n[i]) + ", k = " + number(k[i]) +
+                       "; a conductor needs finite n > 0 and k >= 0");
+    if (nm.size() > 1 && (!std::isfinite(nm[i]) || !(nm[i] > 0) || (i > 0 && !(nm[i] > nm[i - 1]))))
+      reject(name, "row " + std::to_string(i) + ": wavelength " + number(nm[i]) +
+                       " nm; the wavelengths must be finite, positive and increasing");
+  }
+  DispersionFormula f = zero_formula(FormulaKind::constant);
+  f.a = 1;  // never evaluated: a conductor has no transmitted ray
+  const double lo = nm.size() == 1 ? 0 : nm.front(), hi = nm.size() == 1 ? inf : nm.back();
+  Material m = make(std::move(name), f, lo, hi, std::move(source));
+  m.nk_nm = std::move(nm);
+  m.nk_n = std::move(n);
+  m.nk_k = std::move(k);
+  return m;
 }
 
 const std::vector<Material>& catalogue() {

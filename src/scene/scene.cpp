@@ -1,9 +1,6 @@
 // Scene files: parsing with nlohmann-json and the checks shared with Builder. The file format is
 // docs/scenes.md; every error names the source, a JSON pointer and the field.
 #include "refract/scene.hpp"
-#include "refract/scene_json.hpp"
-
-#include "refract/outputs.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -17,6 +14,9 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+
+#include "refract/outputs.hpp"
+#include "refract/scene_json.hpp"
 
 namespace refract::scene {
 
@@ -171,6 +171,45 @@ class Reader {
 };
 
 mat::Material parse_material(const Reader& r, const std::string& name, const json& v,
+                             const std::string& pointer);
+
+// {"nm": [...], "n": [...], "k": [...]} (a table) or {"n": N, "k": K} (one constant n + ik).
+mat::Material parse_conductor(const Reader& r, const std::string& name, const json& v,
+                              const std::string& pointer, std::string source) {
+  const json& c = r.object(v, pointer, "a conductor's n and k");
+  r.only_keys(c, pointer, {"nm", "n", "k"});
+  const json& n = r.required(c, pointer, "n", "the real part of the index");
+  const json& k = r.required(c, pointer, "k", "the extinction coefficient");
+  std::vector<double> nm, nv, kv;
+  if (const json* w = r.optional(c, "nm")) {
+    nm = r.numbers(*w, child(pointer, "nm"), "vacuum wavelengths in nm", 2, 4096);
+    nv = r.numbers(n, child(pointer, "n"), "n at each wavelength", nm.size(), nm.size());
+    kv = r.numbers(k, child(pointer, "k"), "k at each wavelength", nm.size(), nm.size());
+  } else {
+    nm = {mat::d_line_nm};
+    nv = {r.number(n, child(pointer, "n"), "the real part of the index")};
+    kv = {r.number(k, child(pointer, "k"), "the extinction coefficient")};
+  }
+  return mat::conductor(name, nm, nv, kv, std::move(source));
+}
+
+mat::Absorption parse_absorption(const Reader& r, const json& v, const std::string& pointer) {
+  r.object(v, pointer, "per_mm or kappa");
+  r.only_keys(v, pointer, {"per_mm", "kappa"});
+  if (v.size() != 1) r.fail(pointer, "give exactly one of per_mm (1/mm) and kappa");
+  mat::Absorption a;
+  const bool per_mm = v.contains("per_mm");
+  const std::string p = child(pointer, per_mm ? "per_mm" : "kappa");
+  const double x =
+      r.number(v[per_mm ? "per_mm" : "kappa"], p,
+               per_mm ? "absorption coefficient in 1/mm" : "imaginary part of the index");
+  if (!std::isfinite(x) || !(x >= 0))
+    r.fail(p, number(x) + ": an absorption must be finite and >= 0");
+  (per_mm ? a.per_mm : a.kappa) = x;
+  return a;
+}
+
+mat::Material parse_material(const Reader& r, const std::string& name, const json& v,
                              const std::string& pointer) {
   if (v.is_number()) {
     const double n = v.get<double>();
@@ -195,13 +234,45 @@ mat::Material parse_material(const Reader& r, const std::string& name, const jso
            "cauchy, sellmeier, gas; got " +
                describe(v));
 
-  r.only_keys(v, pointer, {"cauchy", "sellmeier", "gas", "range_nm", "source"});
-  const char* models[] = {"cauchy", "sellmeier", "gas"};
+  r.only_keys(
+      v, pointer,
+      {"cauchy", "sellmeier", "gas", "index", "conductor", "range_nm", "source", "absorption"});
+  const char* models[] = {"cauchy", "sellmeier", "gas", "index", "conductor"};
   int given = 0;
   for (const char* m : models) given += v.contains(m) ? 1 : 0;
   if (given != 1)
-    r.fail(pointer, "give exactly one of the formulas cauchy, sellmeier, gas (got " +
-                        std::to_string(given) + ")");
+    r.fail(pointer,
+           "give exactly one of the formulas cauchy, sellmeier, gas, an index (a number or a "
+           "catalogue name) or a conductor (got " +
+               std::to_string(given) + ")");
+  if (v.contains("conductor") && v.contains("absorption"))
+    r.fail(child(pointer, "absorption"),
+           "a conductor has no transmitted ray to absorb; absorption is for dielectrics");
+  if ((v.contains("conductor") || v.contains("index")) && v.contains("range_nm"))
+    r.fail(child(pointer, "range_nm"),
+           "range_nm is for formulas; a conductor's range is its table's, an index's its own");
+  if (const json* a = r.optional(v, "absorption")) {
+    // The same material without it, then its absorption.
+    json plain = v;
+    plain.erase("absorption");
+    const json& inner = v.contains("index") ? v["index"] : plain;
+    mat::Material m =
+        parse_material(r, name, inner, v.contains("index") ? child(pointer, "index") : pointer);
+    m.absorption = parse_absorption(r, *a, child(pointer, "absorption"));
+    if (const json* s = r.optional(v, "source"))
+      m.source = r.string(*s, child(pointer, "source"), "a citation");
+    return m;
+  }
+  if (const json* i = r.optional(v, "index")) {
+    mat::Material m = parse_material(r, name, *i, child(pointer, "index"));
+    if (m.is_conductor())
+      r.fail(child(pointer, "index"),
+             "'index' takes a dielectric; give a conductor as "
+             "{\"conductor\": ...} or by its catalogue name");
+    if (const json* s = r.optional(v, "source"))
+      m.source = r.string(*s, child(pointer, "source"), "a citation");
+    return m;
+  }
 
   double lo = 0, hi = inf;
   if (const json* range = r.optional(v, "range_nm")) {
@@ -217,6 +288,9 @@ mat::Material parse_material(const Reader& r, const std::string& name, const jso
     source = r.string(*s, child(pointer, "source"), "a citation");
 
   try {
+    if (const json* c = r.optional(v, "conductor"))
+      return parse_conductor(r, name, *c, child(pointer, "conductor"),
+                             r.optional(v, "source") ? source : "n, k given in the scene");
     if (const json* c = r.optional(v, "cauchy")) {
       const std::string p = child(pointer, "cauchy");
       const std::vector<double> k = r.numbers(*c, p, "Cauchy [A, B] or [A, B, C], um", 2, 3);
@@ -346,14 +420,23 @@ Scene finish(Scene s) {
     }
   }
   s.materials.merge(used);
+  // Light arrives at a metal from the dielectric N points into: a conductor is an inside.
+  for (std::size_t i = 0; i < s.interfaces.size(); ++i) {
+    const Interface& f = s.interfaces[i];
+    if (s.materials.at(f.outside).is_conductor())
+      r.fail(child(child("/interfaces", i), "outside"),
+             "material '" + f.outside + "' is a conductor (interface '" + f.name +
+                 "'): a conductor must be an interface's inside, with N pointing into the "
+                 "dielectric the light arrives from");
+  }
 
   if (s.outputs.empty())
     r.fail("/outputs", "list at least one output; one of: " + std::string(output_names_list()));
   for (std::size_t i = 0; i < s.outputs.size(); ++i) {
     const std::string& o = s.outputs[i];
     if (!parse_output(o))
-      r.fail(child("/outputs", i), "unknown output '" + o + "'; expected one of: " +
-                                       std::string(output_names_list()));
+      r.fail(child("/outputs", i),
+             "unknown output '" + o + "'; expected one of: " + std::string(output_names_list()));
     for (std::size_t j = 0; j < i; ++j)
       if (s.outputs[j] == o)
         r.fail(child("/outputs", i),

@@ -50,6 +50,8 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   effects::Effects fx = explained_.effects;
   if (everything) {
     fx.outputs = Outputs::all();
+    // transmittance needs a path length per ray, which only a scene that asks for it has.
+    fx.outputs.transmittance = fx.absorption;
     fx.tir_handling = true;
     fx.fresnel = FresnelModel::exact;
     fx.per_ray_interfaces = fx.per_ray_interfaces || scene_.interfaces.size() > 1;
@@ -62,7 +64,10 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   effects_.tir_policy = fx.tir_policy == TirPolicy::reflect ? TirPolicy::reflect : TirPolicy::zero;
   effects_.fresnel = fx.fresnel;
   needs_interface_index_ = fx.per_ray_interfaces;
-  needs_wavelength_ = fx.dispersion != Dispersion::none;
+  needs_wavelength_ = fx.needs_wavelength();
+  effects_.conductor = fx.conductor;
+  effects_.absorption = fx.absorption;
+  effects_.effect_wavelength = fx.effect_wavelength;
 
   // The indices: one pair as arguments, a constant pair per interface, or per-ray dispersion.
   const double fixed_nm = effects::fixed_wavelength_nm(scene_);
@@ -70,17 +75,22 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   auto material = [&](const std::string& name) -> const materials::Material& {
     return scene_.material(name);
   };
-  if (!needs_wavelength_) {
+  // Where a conductor is inside, the kernel refracts into a copy of the outside (eta = 1
+  // exactly: no TIR, nothing non-finite) and the conductor effect then replaces that ray.
+  auto dielectric_inside = [&](const scene::Interface& i) -> const std::string& {
+    return material(i.inside).is_conductor() ? i.outside : i.inside;
+  };
+  if (fx.dispersion == Dispersion::none) {
     if (!needs_interface_index_) {
       effects_.indices = IndexSource::arguments;
       eta1_ = material(scene_.interfaces.at(0).outside).index(fixed_nm);
-      eta2_ = material(scene_.interfaces.at(0).inside).index(fixed_nm);
+      eta2_ = material(dielectric_inside(scene_.interfaces.at(0))).index(fixed_nm);
     } else {
       effects_.indices = IndexSource::interfaces;
       table = {0, 0, 0, 0};
       for (const scene::Interface& i : scene_.interfaces) {
         table.push_back(material(i.outside).index(fixed_nm));
-        table.push_back(material(i.inside).index(fixed_nm));
+        table.push_back(material(dielectric_inside(i)).index(fixed_nm));
       }
     }
   } else {
@@ -90,13 +100,13 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
       table = {lo, hi, 0, 0};
       for (const scene::Interface& i : scene_.interfaces) {
         append_formula(table, material(i.outside).formula);
-        append_formula(table, material(i.inside).formula);
+        append_formula(table, material(dielectric_inside(i)).formula);
       }
     } else {
       effects_.indices = IndexSource::table;
       int samples = 2;
       for (const scene::Interface& i : scene_.interfaces)
-        for (const std::string* m : {&i.outside, &i.inside}) {
+        for (const std::string* m : {&i.outside, &dielectric_inside(i)}) {
           int s = 2;
           try {
             s = materials::choose_table_samples(material(*m), lo, hi, kTableTarget);
@@ -107,29 +117,71 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
         }
       table = {lo, hi, hi > lo ? (samples - 1) / (hi - lo) : 0.0, double(samples)};
       for (const scene::Interface& i : scene_.interfaces)
-        for (const std::string* m : {&i.outside, &i.inside}) {
+        for (const std::string* m : {&i.outside, &dielectric_inside(i)}) {
           materials::IndexTable t = materials::tabulate(material(*m), lo, hi, samples);
           table_error_ = std::max(table_error_, t.max_error);
           table.insert(table.end(), t.n.begin(), t.n.end());
         }
     }
   }
+  const cl::Context& ctx = engine.context();
+  auto upload = [&](const std::vector<double>& values) {
+    if (needs_fp64(options_.precision))
+      return cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                        values.size() * sizeof(double), const_cast<double*>(values.data()));
+    std::vector<float> f(values.begin(), values.end());
+    return cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, f.size() * sizeof(float),
+                      f.data());
+  };
   if (!table.empty()) {
     effects_.interface_count = static_cast<std::uint32_t>(scene_.interfaces.size());
-    const cl::Context& ctx = engine.context();
-    if (needs_fp64(options_.precision)) {
-      effects_.interfaces = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                                       table.size() * sizeof(double), table.data());
-    } else {
-      std::vector<float> f(table.begin(), table.end());
-      effects_.interfaces = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                                       f.size() * sizeof(float), f.data());
-    }
+    effects_.interfaces = upload(table);
+  }
+  if (fx.conductor || fx.absorption) {
+    effects_.effect_table = upload(effect_table(fixed_nm, fx.effect_wavelength));
+    // The kernel bounds per-ray interface indices by interface_count.
+    effects_.interface_count = static_cast<std::uint32_t>(scene_.interfaces.size());
   }
 }
 
+std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_wavelength) const {
+  // The layout of kernels/effect_tables.cl: a header, one record per interface, then the
+  // conductors' rows.
+  constexpr std::size_t kEffectHeader = 4, kEffectRecord = 8;
+  const double lo = per_wavelength ? scene_.wavelength_nm->first : fixed_nm;
+  const double hi = per_wavelength ? scene_.wavelength_nm->second : fixed_nm;
+  std::vector<double> t = {lo, hi, 0, 0};
+  t.resize(kEffectHeader + kEffectRecord * scene_.interfaces.size(), 0.0);
+  for (std::size_t k = 0; k < scene_.interfaces.size(); ++k) {
+    const scene::Interface& i = scene_.interfaces[k];
+    double* record = &t[kEffectHeader + kEffectRecord * k];
+    auto absorption = [&](const materials::Material& m, double* alpha, double* kappa) {
+      // At one wavelength kappa's share is folded into alpha: no wavelength is read.
+      *alpha = per_wavelength ? m.absorption.per_mm : m.absorption.alpha_per_mm(fixed_nm);
+      *kappa = per_wavelength ? m.absorption.kappa : 0.0;
+    };
+    absorption(scene_.material(i.outside), record + 2, record + 3);
+    const materials::Material& in = scene_.material(i.inside);
+    if (!in.is_conductor()) {
+      absorption(in, record + 4, record + 5);
+      continue;
+    }
+    std::vector<double> nm = in.nk_nm, n = in.nk_n, kk = in.nk_k;
+    if (!per_wavelength || in.is_constant()) {
+      const materials::ComplexIndex c = in.complex_index(fixed_nm);
+      nm = {fixed_nm}, n = {c.n}, kk = {c.k};
+    }
+    t[kEffectHeader + kEffectRecord * k] = static_cast<double>(nm.size());
+    t[kEffectHeader + kEffectRecord * k + 1] = static_cast<double>(t.size());
+    for (const std::vector<double>* column : {&nm, &n, &kk})
+      t.insert(t.end(), column->begin(), column->end());
+  }
+  return t;
+}
+
 KernelConfig SceneTracer::config() const {
-  PerInput<bool> present{true, true, needs_wavelength_, needs_interface_index_};
+  PerInput<bool> present{true, true, needs_wavelength_, needs_interface_index_,
+                         effects_.absorption};
   return engine_->config_for(options_, Layout::packed, outputs_, effects_, present);
 }
 
@@ -158,6 +210,8 @@ void SceneTracer::check_present(const PerInput<bool>& inputs, const Outputs& out
          "has dispersive materials and rays that carry a wavelength");
   expect(needs_interface_index_, inputs.interface_index, "interface_index",
          "has several interfaces");
+  expect(effects_.absorption, inputs.path_length, "path_length",
+         "asks for transmittance (Beer-Lambert over each ray's path length)");
   for (const auto& row : output_table)
     expect(outputs_.has(row.id), outputs.has(row.id), row.name, "asks for it");
 }
@@ -190,6 +244,7 @@ HostBatch packed_scene_batch(const SceneRays<Real>& rays, const SceneResults<Rea
   };
   one_per_ray(rays.wavelength_nm.size(), "wavelength_nm");
   one_per_ray(rays.interface_index.size(), "interface_index");
+  one_per_ray(rays.path_length_mm.size(), "path_length_mm");
   if (rays.normal.size() != rays.incident.size())
     throw ArgumentError("normal holds " + std::to_string(rays.normal.size()) +
                         " values but incident " + std::to_string(rays.incident.size()) +
@@ -200,6 +255,7 @@ HostBatch packed_scene_batch(const SceneRays<Real>& rays, const SceneResults<Rea
   h.normal = rays.normal;
   h.wavelength = rays.wavelength_nm;
   h.interface_index = rays.interface_index;
+  h.path_length = rays.path_length_mm;
 #define REFRACT_COPY(name, NAME, KIND, DEFAULT) h.name = out.name;
   REFRACT_OUTPUTS(REFRACT_COPY)
 #undef REFRACT_COPY
@@ -227,6 +283,11 @@ cl::Event SceneTracer::enqueue(const DeviceBatch& batch, const std::vector<cl::E
     throw ArgumentError(needs_interface_index_
                             ? "interface_index buffer missing: the scene has several interfaces"
                             : "interface_index buffer given but the scene has one interface");
+  if (effects_.absorption != given(batch.path_length))
+    throw ArgumentError(effects_.absorption
+                            ? "path_length buffer missing: the scene asks for transmittance"
+                            : "path_length buffer given but the scene does not ask for "
+                              "transmittance");
   return engine_->enqueue_trace(batch, effects_, eta1_, eta2_, options_, wait_for);
 }
 

@@ -52,8 +52,8 @@ double birch_downs_air(double lambda_nm) {
 TEST(MaterialCatalogue, HasTheDocumentedNamesInOrder) {
   std::vector<std::string> names;
   for (const auto& m : mat::catalogue()) names.push_back(m.name);
-  EXPECT_THAT(names,
-              testing::ElementsAre("vacuum", "air", "water", "N-BK7", "fused-silica", "diamond"));
+  EXPECT_THAT(names, testing::ElementsAre("vacuum", "air", "water", "N-BK7", "fused-silica",
+                                          "diamond", "gold", "silver", "copper", "aluminium"));
   EXPECT_EQ(mat::find_in_catalogue("BK7"), nullptr);
   EXPECT_EQ(mat::find_in_catalogue("n-bk7"), nullptr);  // exact names only
   try {
@@ -61,7 +61,9 @@ TEST(MaterialCatalogue, HasTheDocumentedNamesInOrder) {
     FAIL() << "no throw";
   } catch (const ArgumentError& e) {
     EXPECT_THAT(e.what(), HasSubstr("'glass'"));
-    EXPECT_THAT(e.what(), HasSubstr("vacuum, air, water, N-BK7, fused-silica, diamond"));
+    EXPECT_THAT(e.what(),
+                HasSubstr("vacuum, air, water, N-BK7, fused-silica, diamond, gold, silver, copper, "
+                          "aluminium"));
   }
 }
 

@@ -97,11 +97,18 @@ Traced<Real> trace(SceneTracer& tracer, const Input& in) {
   if (o.status) a.status.assign(n, kPoisonStatus);
   const std::vector<Real> i(in.incident.begin(), in.incident.end()),
       nn(in.normal.begin(), in.normal.end()), w(in.wavelength.begin(), in.wavelength.end());
-  SceneRays<Real> rays{i, nn, {}, {}};
+  SceneRays<Real> rays{i, nn, {}, {}, {}};
   if (dispersive(tracer)) rays.wavelength_nm = w;
   if (per_ray_interface(tracer)) rays.interface_index = in.interface_index;
-  tracer.trace(rays, SceneResults<Real>{a.transmitted, a.reflected, a.status, a.reflectance,
-                                        a.reflectance_s, a.reflectance_p, a.eta, a.cos_theta_t});
+  tracer.trace(rays, SceneResults<Real>{a.transmitted,
+                                        a.reflected,
+                                        a.status,
+                                        a.reflectance,
+                                        a.reflectance_s,
+                                        a.reflectance_p,
+                                        a.eta,
+                                        a.cos_theta_t,
+                                        {}});
   const std::pair<const char*, const std::vector<Real>*> outs[] = {
       {"transmitted", &a.transmitted},     {"reflected", &a.reflected},
       {"reflectance", &a.reflectance},     {"reflectance_s", &a.reflectance_s},
@@ -287,9 +294,10 @@ TEST_P(SceneTracerSamples, SpecialisedIsBitIdenticalToEverythingOn) {
 
 std::vector<SampleCase> sample_cases() {
   std::vector<SampleCase> v;
-  for (const char* f : {"air_water_entering.json", "all_material_forms.json", "aquarium.json",
-                        "constant_glass_visible.json", "dispersive_flip.json", "glass_sphere.json",
-                        "pond_schlick.json", "prism_table.json", "sphere_tir_reflect.json"})
+  for (const char* f :
+       {"air_water_entering.json", "all_material_forms.json", "aquarium.json",
+        "constant_glass_visible.json", "dispersive_flip.json", "glass_sphere.json",
+        "pond_schlick.json", "prism_table.json", "sphere_tir_reflect.json", "silvered_prism.json"})
     for (Precision p : {Precision::float32, Precision::float64}) v.push_back({f, p});
   return v;
 }
@@ -587,34 +595,38 @@ TEST(SceneTracerErrors, MissingAndExtraArraysAreNamedAndNothingRuns) {
     std::vector<std::string> message;
   };
   const Case cases[] = {
-      {"no wavelength", &aquarium, {i, nn, {}, idx}, aquarium_out, {"wavelength_nm", "missing"}},
-      {"no interface index", &aquarium, {i, nn, w, {}}, aquarium_out, {"interface_index"}},
+      {"no wavelength",
+       &aquarium,
+       {i, nn, {}, idx, {}},
+       aquarium_out,
+       {"wavelength_nm", "missing"}},
+      {"no interface index", &aquarium, {i, nn, w, {}, {}}, aquarium_out, {"interface_index"}},
       {"short wavelength array",
        &aquarium,
-       {i, nn, w_short, idx},
+       {i, nn, w_short, idx, {}},
        aquarium_out,
        {"wavelength_nm", "4 values", "5 rays"}},
       {"short interface array",
        &aquarium,
-       {i, nn, w, std::span(idx).first(2)},
+       {i, nn, w, std::span(idx).first(2), {}},
        aquarium_out,
        {"interface_index", "2 values"}},
-      {"wavelength not used", &sphere, {i, nn, w, {}}, sphere_out, {"wavelength_nm", "given"}},
-      {"interface index not used", &sphere, {i, nn, {}, idx}, sphere_out, {"interface_index"}},
-      {"output missing", &sphere, {i, nn, {}, {}}, results_of<float>(t), {"status", "missing"}},
+      {"wavelength not used", &sphere, {i, nn, w, {}, {}}, sphere_out, {"wavelength_nm", "given"}},
+      {"interface index not used", &sphere, {i, nn, {}, idx, {}}, sphere_out, {"interface_index"}},
+      {"output missing", &sphere, {i, nn, {}, {}, {}}, results_of<float>(t), {"status", "missing"}},
       {"output not asked for",
        &sphere,
-       {i, nn, {}, {}},
+       {i, nn, {}, {}, {}},
        results_of<float>(t, r, st),
        {"reflected", "does not ask"}},
       {"extra scalar output",
        &sphere,
-       {i, nn, {}, {}},
+       {i, nn, {}, {}, {}},
        results_of<float>(t, {}, st, {}, eta),
        {"eta"}},
       {"aquarium without reflectance",
        &aquarium,
-       {i, nn, w, idx},
+       {i, nn, w, idx, {}},
        results_of<float>(t, r),
        {"reflectance"}},
   };
