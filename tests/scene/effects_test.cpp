@@ -273,8 +273,9 @@ TEST(EffectsReasons, OneReasonPerEffectInMemberOrder) {
   }
   EXPECT_THAT(names, testing::ElementsAre("transmitted", "reflected", "status", "reflectance",
                                           "reflectance_s", "reflectance_p", "eta", "cos_theta_t",
-                                          "tir_handling", "tir_policy", "fresnel", "dispersion",
-                                          "per_ray_interfaces"));
+                                          "transmittance", "tir_handling", "tir_policy", "fresnel",
+                                          "dispersion", "per_ray_interfaces", "conductor",
+                                          "absorption", "effect_wavelength"));
   EXPECT_THROW((void)x.reason("colour"), refract::Error);
   // Every output is on; exact Fresnel for the s/p split; several interfaces; dispersive.
   const Effects& e = x.effects;

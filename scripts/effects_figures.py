@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""Figures of the surface effects (docs/scenes.md), each computed by the refract CLI.
+
+    python3 scripts/effects_figures.py [--refract build/refract] [--out docs/images]
+
+writes metal_reflectance.png: the catalogue's conductors (Johnson & Christy 1972; Rakic 1995)
+behind vacuum, their normal-incidence reflectance over 380-780 nm with n, k interpolated per ray
+on the device, and gold's R_s and R_p against the angle of incidence at 550 nm. Needs numpy and
+matplotlib (python3-numpy, python3-matplotlib from scripts/setup.sh).
+"""
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+METALS = ["gold", "silver", "copper", "aluminium"]
+COLOURS = {"gold": "#c9a227", "silver": "#8a8f98", "copper": "#b8733f", "aluminium": "#4a6fa5"}
+
+
+def trace(refract, work, scene, incident, wavelength, interface):
+    """Runs `refract trace` on the rays; returns the output arrays by name."""
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "scene.json").write_text(json.dumps(scene))
+    normal = np.tile(np.array([0.0, 0.0, 1.0], dtype=np.float32), (len(incident), 1))
+    np.save(work / "incident.npy", incident.astype(np.float32))
+    np.save(work / "normal.npy", normal)
+    np.save(work / "wavelength.npy", wavelength.astype(np.float32))
+    np.save(work / "interface.npy", interface.astype(np.int32))
+    out = work / "out"
+    subprocess.run([refract, "trace", "--scene", str(work / "scene.json"),
+                    "--incident", str(work / "incident.npy"),
+                    "--normal", str(work / "normal.npy"),
+                    "--wavelength", str(work / "wavelength.npy"),
+                    "--interface", str(work / "interface.npy"),
+                    "--out", str(out), "--quiet"], check=True)
+    return {name: np.load(out / f"{name}.npy") for name in scene["outputs"]}
+
+
+def at_angle(degrees):
+    th = np.radians(degrees)
+    return np.stack([np.sin(th), np.zeros_like(th), -np.cos(th)], axis=1)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--refract", default="build/refract")
+    p.add_argument("--out", default="docs/images")
+    a = p.parse_args()
+    scene = {
+        "description": "The catalogue's metals behind vacuum.",
+        "interfaces": [{"name": m, "outside": "vacuum", "inside": m} for m in METALS],
+        "rays": {"sides": "entering", "wavelength_nm": [380, 780]},
+        "outputs": ["reflectance", "reflectance_s", "reflectance_p", "status"],
+    }
+    nm = np.arange(380, 781, 2.0)
+    angles = np.arange(0, 90, 0.5)
+    # Spectra at normal incidence for every metal, then gold against the angle at 550 nm.
+    incident = np.concatenate([at_angle(np.zeros(len(nm)))] * len(METALS) + [at_angle(angles)])
+    wavelength = np.concatenate([nm] * len(METALS) + [np.full(len(angles), 550.0)])
+    interface = np.concatenate([np.full(len(nm), i) for i in range(len(METALS))] +
+                               [np.zeros(len(angles))])
+    with tempfile.TemporaryDirectory() as tmp:
+        r = trace(a.refract, Path(tmp), scene, incident, wavelength, interface)
+    if not np.all(r["status"] == 1):
+        sys.exit("expected status 1 (reflected by a conductor) for every ray")
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for i, m in enumerate(METALS):
+        left.plot(nm, r["reflectance"][i * len(nm):(i + 1) * len(nm)], color=COLOURS[m], label=m)
+    left.set(xlabel="vacuum wavelength (nm)", ylabel="reflectance at normal incidence",
+             title="Catalogue metals in vacuum", ylim=(0, 1))
+    left.legend(loc="lower right")
+    g = slice(len(METALS) * len(nm), None)
+    right.plot(angles, r["reflectance_s"][g], label="R_s", color="#1f77b4")
+    right.plot(angles, r["reflectance_p"][g], label="R_p", color="#d62728")
+    right.plot(angles, r["reflectance"][g], label="(R_s + R_p)/2", color="black", lw=1)
+    right.set(xlabel="angle of incidence (degrees)", ylabel="reflectance",
+              title="Gold at 550 nm (principal-angle dip of R_p)", ylim=(0, 1))
+    right.legend(loc="lower left")
+    fig.tight_layout()
+    Path(a.out).mkdir(parents=True, exist_ok=True)
+    fig.savefig(Path(a.out) / "metal_reflectance.png", dpi=110)
+    # The figures quoted in docs/scenes.md beside the picture.
+    for i, m in enumerate(METALS):
+        s = r["reflectance"][i * len(nm):(i + 1) * len(nm)]
+        print(f"{m}: R(450 nm) = {s[np.searchsorted(nm, 450)]:.4f}, "
+              f"R(650 nm) = {s[np.searchsorted(nm, 650)]:.4f}")
+    rp = r["reflectance_p"][g]
+    print(f"gold at 550 nm: R_p minimum {rp.min():.4f} at {angles[rp.argmin()]:.1f} degrees")
+
+
+if __name__ == "__main__":
+    main()
