@@ -8,7 +8,10 @@
 //     conductor_at     where its rows start: m wavelengths (nm), then m values of n, m of k
 //     alpha_outside, kappa_outside, alpha_inside, kappa_inside
 //                      Beer-Lambert: alpha = alpha_x + 4 pi kappa_x / lambda, in 1/mm
-//     2 values unused
+//     film_layers      layers of the interface's thin-film coating (0: bare)
+//     film_at          where they start: per layer, from the outside in, its thickness (nm)
+//                      and its index as a dispersion formula of REFRACT_FORMULA_VALUES
+//                      (indices.cl; a constant where the rays have one wavelength)
 // With REFRACT_EFFECT_WAVELENGTH 0 the host has evaluated everything at the one wavelength the
 // rays carry: one row per conductor, and kappa folded into alpha (kappa = 0), so no wavelength
 // is read. Compiled once, after indices.cl.
@@ -22,13 +25,16 @@ typedef struct {
   refract_real alpha_outside, alpha_inside;  // 1/mm
   int conductor;                       // the interface's inside is a conductor
   int bad;                             // wavelength outside the table (invalid input)
+  refract_real lambda;                 // the ray's wavelength (nm), or the scene's one
+  uint film_layers, film_at;           // its interface's coating (REFRACT_FILM)
 } refract_ray_effects;
 
 inline refract_ray_effects ray_effects(ulong k, __global const int* interface_index,
                                        __global const scalar_t* wavelength,
                                        __global const refract_real* table,
                                        uint interface_count) {
-  refract_ray_effects e = {REFRACT_R(1), REFRACT_R(0), REFRACT_R(0), REFRACT_R(0), 0, 0};
+  refract_ray_effects e = {REFRACT_R(1), REFRACT_R(0), REFRACT_R(0), REFRACT_R(0), 0, 0,
+                           REFRACT_R(0), 0u, 0u};
   uint interface = 0;
   if (REFRACT_PER_RAY_INTERFACE) {
     // An index out of range is reported by ray_indices; here it reads interface 0.
@@ -41,7 +47,12 @@ inline refract_ray_effects ray_effects(ulong k, __global const int* interface_in
     e.bad = !(lambda >= table[0] && lambda <= table[1]);  // false for NaN too
     lambda = e.bad ? table[0] : lambda;
   }
+  e.lambda = lambda;
   __global const refract_real* r = table + REFRACT_EFFECT_HEADER + REFRACT_EFFECT_RECORD * interface;
+  if (REFRACT_FILM) {
+    e.film_layers = (uint)r[6];
+    e.film_at = (uint)r[7];
+  }
   if (REFRACT_CONDUCTOR) {
     uint m = (uint)r[0];
     e.conductor = m > 0;
@@ -69,4 +80,96 @@ inline refract_ray_effects ray_effects(ulong k, __global const int* interface_in
     e.alpha_inside = r[4] + r[5] * per_length;
   }
   return e;
+}
+
+// ---- Thin-film coatings: the characteristic-matrix method (Born & Wolf, sec. 1.6; Macleod,
+// "Thin-Film Optical Filters", ch. 2) ----
+//
+// Layer j of index n_j and thickness d_j, for light whose invariant is beta = (n0 sin theta0)^2:
+// g_j = n_j cos(theta_j) = sqrt(n_j^2 - beta), real where the wave propagates in the layer and
+// imaginary (evanescent) where beta > n_j^2. Tilted admittances eta_s = g, eta_p = n^2/g; phase
+// delta = 2 pi d g / lambda. The layer's matrix [[cos delta, i sin delta/eta], [i eta sin delta,
+// cos delta]] always has the form [[A, iB], [iC, D]] with A..D real (for an evanescent layer
+// cos -> cosh, sin -> i sinh), and so has every product of them: four reals per polarisation.
+// With the product M of the layers from the incident side on, the incident medium eta_0 and the
+// substrate eta_t (both real: a refracted ray propagates),
+//   r = (eta_0 A - eta_t D + i (eta_0 eta_t B - C)) / (eta_0 A + eta_t D + i (eta_0 eta_t B + C)),
+//   R = |r|^2,  T = 4 eta_0 eta_t / |denominator|^2  (R + T = 1: det M = AD + BC = 1).
+// A ray leaving (from the inside) meets the layers in the reverse order. An evanescent layer's
+// exponent is capped at 20 (e^-40 ~ 4e-18 of the power tunnels through): beyond it float and
+// double would overflow in cosh and sinh; the cap changes T by less than that.
+#define REFRACT_FILM_LAYER_VALUES (1 + REFRACT_FORMULA_VALUES)
+#define REFRACT_TWO_PI REFRACT_R(6.283185307179586)
+
+typedef struct {
+  refract_real rs, rp, ts, tp;
+} refract_film;
+
+typedef struct {
+  refract_real a, b, c, d;  // [[a, ib], [ic, d]]
+} refract_film_matrix;
+
+inline refract_film_matrix film_multiply(refract_film_matrix m, refract_film_matrix l) {
+  refract_film_matrix p;
+  p.a = m.a * l.a - m.b * l.c;
+  p.b = m.a * l.b + m.b * l.d;
+  p.c = m.c * l.a + m.d * l.c;
+  p.d = m.d * l.d - m.c * l.b;
+  return p;
+}
+
+inline void film_r_t(refract_film_matrix m, refract_real eta0, refract_real etat, refract_real* r,
+                     refract_real* t) {
+  refract_real nr = eta0 * m.a - etat * m.d, ni = eta0 * etat * m.b - m.c;
+  refract_real dr = eta0 * m.a + etat * m.d, di = eta0 * etat * m.b + m.c;
+  refract_real den = dr * dr + di * di;
+  *r = REFRACT_DIV(nr * nr + ni * ni, den);
+  *t = REFRACT_DIV(REFRACT_R(4) * eta0 * etat, den);
+}
+
+// The coated interface's R and T (s, p) for one ray: I towards the surface, N into the outside
+// (eta1), indices as the ray sees them. Where no wave propagates in the far medium (TIR, grazing
+// incidence) R = 1 and T = 0, as for the bare interface.
+inline refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refract_real eta1,
+                             refract_real eta2, refract_ray_effects fx,
+                             __global const refract_real* table) {
+  refract_film f = {REFRACT_R(1), REFRACT_R(1), REFRACT_R(0), REFRACT_R(0)};
+  refract_real d = refract_dot3_x1(i, n);
+  int leaving = REFRACT_LEAVING(d);
+  refract_real cos_i = fabs(d);
+  if (REFRACT_METHOD_WHITTED) cos_i = REFRACT_DIV(cos_i, REFRACT_SQRT(refract_dot3_x1(i, i)));
+  cos_i = min(cos_i, REFRACT_R(1));
+  refract_real n0 = leaving ? eta2 : eta1, nt = leaving ? eta1 : eta2;
+  refract_real beta = n0 * n0 * ((REFRACT_R(1) - cos_i) * (REFRACT_R(1) + cos_i));
+  refract_real g0 = n0 * cos_i, gt2 = nt * nt - beta;
+  if (!(g0 > REFRACT_R(0)) || !(gt2 > REFRACT_R(0))) return f;
+  refract_real gt = REFRACT_SQRT(gt2);
+  refract_film_matrix ms = {REFRACT_R(1), REFRACT_R(0), REFRACT_R(0), REFRACT_R(1)}, mp = ms;
+  for (uint k = 0; k < fx.film_layers; ++k) {
+    uint j = leaving ? fx.film_layers - 1 - k : k;
+    __global const refract_real* layer = table + fx.film_at + REFRACT_FILM_LAYER_VALUES * j;
+    refract_real nj = index_from_formula(layer + 1, fx.lambda);
+    refract_real q = nj * nj - beta;
+    // |g| floored so that eta_p = n^2/g stays finite at the layer's own critical angle.
+    refract_real g = fmax(REFRACT_SQRT(fabs(q)), REFRACT_R(1e-12) * nj);
+    refract_real phase = REFRACT_DIV(REFRACT_TWO_PI * layer[0] * g, fx.lambda);
+    refract_real co, si, hs = g, hp = REFRACT_DIV(nj * nj, g);
+    if (q > REFRACT_R(0)) {
+      co = cos(phase);
+      si = sin(phase);
+    } else {
+      phase = fmin(phase, REFRACT_R(20));
+      co = cosh(phase);
+      si = sinh(phase);
+      hp = -hp;  // eta = i h: h_s = |g|, h_p = -n^2/|g|
+    }
+    refract_real sign = q > REFRACT_R(0) ? REFRACT_R(1) : REFRACT_R(-1);
+    refract_film_matrix ls = {co, REFRACT_DIV(si, hs), sign * hs * si, co};
+    refract_film_matrix lp = {co, REFRACT_DIV(si, hp), sign * hp * si, co};
+    ms = film_multiply(ms, ls);
+    mp = film_multiply(mp, lp);
+  }
+  film_r_t(ms, g0, gt, &f.rs, &f.ts);
+  film_r_t(mp, REFRACT_DIV(n0, cos_i), REFRACT_DIV(nt * nt, gt), &f.rp, &f.tp);
+  return f;
 }

@@ -60,3 +60,20 @@ inline void REFRACT_FN(apply_absorption)(REFRACT_FN(ray_result) * o, refract_vec
   refract_real_v tau = exp(-alpha * path_length);
   o->transmittance = o->status == (refract_mask_v)(0) ? tau : REFRACT_R(0);
 }
+
+// A thin-film coating (lanes `coated`, REFRACT_FILM): where the ray is refracted its
+// reflectances are those of the coated interface (effect_tables.cl, ray_film), and
+// transmittance_s/_p the power the coating lets through; a bare interface transmits 1 - R. No T
+// (TIR, a conductor, invalid input): transmittance 0 and the reflectances as they are. The
+// directions are the bare interface's (parallel layers do not change them).
+inline void REFRACT_FN(apply_film)(REFRACT_FN(ray_result) * o, refract_real_v rs,
+                                   refract_real_v rp, refract_real_v ts, refract_real_v tp,
+                                   refract_mask_v coated) {
+  refract_mask_v refracted = o->status == (refract_mask_v)(0);
+  refract_mask_v use = refracted & coated;
+  o->reflectance_s = use ? rs : o->reflectance_s;
+  o->reflectance_p = use ? rp : o->reflectance_p;
+  o->reflectance = use ? REFRACT_R(0.5) * (rs + rp) : o->reflectance;
+  o->transmittance_s = refracted ? (coated ? ts : REFRACT_R(1) - o->reflectance_s) : REFRACT_R(0);
+  o->transmittance_p = refracted ? (coated ? tp : REFRACT_R(1) - o->reflectance_p) : REFRACT_R(0);
+}

@@ -36,7 +36,7 @@
 //   REFRACT_INDICES, REFRACT_PER_RAY_INTERFACE  where the indices come from (indices.cl)
 //   REFRACT_METHOD_NAME, REFRACT_METHOD_WHITTED, REFRACT_NO_TIR, REFRACT_TIR_POLICY,
 //   REFRACT_FRESNEL        the formula and the effects (trace_rays.cl)
-//   REFRACT_CONDUCTOR, REFRACT_ABSORPTION, REFRACT_EFFECT_WAVELENGTH  the interfaces' own
+//   REFRACT_CONDUCTOR, REFRACT_ABSORPTION, REFRACT_FILM, REFRACT_EFFECT_WAVELENGTH  the interfaces' own
 //                          effects (effect_tables.cl, effects.cl: in the program only where one
 //                          of the first two is set)
 //   REFRACT_FAST, REFRACT_COMPUTE_DOUBLE, REFRACT_STORAGE_DOUBLE  the precision tier
@@ -47,7 +47,7 @@
 
 // Whether the interfaces add effects of their own (a conductor, absorption): then effect_tables.cl
 // and effects.cl are part of the program (batch_program_source), and nothing of them otherwise.
-#define REFRACT_EFFECTS (REFRACT_CONDUCTOR || REFRACT_ABSORPTION)
+#define REFRACT_EFFECTS (REFRACT_CONDUCTOR || REFRACT_ABSORPTION || REFRACT_FILM)
 
 // Whether every ray sees the kernel's eta1 and eta2 (one interface, no dispersion): then the
 // formula's index terms are computed from the arguments, once for each side of the surface (work
@@ -77,6 +77,10 @@ inline void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_real* inter
                     REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta2, eta1));
   if (REFRACT_CONDUCTOR)
     apply_conductor_x1(&o, i, n, e1, fx.metal_n, fx.metal_k, fx.conductor);
+  if (REFRACT_FILM) {
+    refract_film f = ray_film(i, n, e1, e2, fx, effect_table);
+    apply_film_x1(&o, f.rs, f.rp, f.ts, f.tp, fx.film_layers > 0u);
+  }
   if (REFRACT_ABSORPTION)
     apply_absorption_x1(&o, i, n, fx.alpha_outside, fx.alpha_inside,
                         (refract_real)path_length[k]);
@@ -140,7 +144,10 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
       refract_real metal_n[REFRACT_RAYS_PER_ITEM], metal_k[REFRACT_RAYS_PER_ITEM],
           alpha_out[REFRACT_RAYS_PER_ITEM], alpha_in[REFRACT_RAYS_PER_ITEM],
           path[REFRACT_RAYS_PER_ITEM];
-      int metal[REFRACT_RAYS_PER_ITEM], fx_bad[REFRACT_RAYS_PER_ITEM];
+      int metal[REFRACT_RAYS_PER_ITEM], fx_bad[REFRACT_RAYS_PER_ITEM],
+          coated[REFRACT_RAYS_PER_ITEM];
+      refract_real film_rs[REFRACT_RAYS_PER_ITEM], film_rp[REFRACT_RAYS_PER_ITEM],
+          film_ts[REFRACT_RAYS_PER_ITEM], film_tp[REFRACT_RAYS_PER_ITEM];
       for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j) {
         refract_ray_effects fx =
             ray_effects(first + j, interface_index, wavelength, effect_table, interface_count);
@@ -151,6 +158,19 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
         metal[j] = fx.conductor ? -1 : 0;
         fx_bad[j] = fx.bad ? -1 : 0;
         path[j] = REFRACT_ABSORPTION ? (refract_real)path_length[first + j] : REFRACT_R(0);
+        coated[j] = fx.film_layers > 0u ? -1 : 0;
+        if (REFRACT_FILM) {
+          // The coating one ray at a time (its layers differ from interface to interface).
+          refract_film f = ray_film(load_rays_x1(incident, first + j, plane_stride),
+                                    load_rays_x1(normal, first + j, plane_stride),
+                                    REFRACT_INDICES != REFRACT_INDICES_ARGUMENTS ? a1[j] : eta1,
+                                    REFRACT_INDICES != REFRACT_INDICES_ARGUMENTS ? a2[j] : eta2,
+                                    fx, effect_table);
+          film_rs[j] = f.rs;
+          film_rp[j] = f.rp;
+          film_ts[j] = f.ts;
+          film_tp[j] = f.tp;
+        }
       }
       bad |= refract_int_mask_v(refract_vload_v(0, fx_bad));
       refract_vec3_v i = REFRACT_FN(load_rays)(incident, first, plane_stride);
@@ -163,6 +183,10 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
         REFRACT_FN(apply_conductor)(&o, i, n, e1, refract_vload_v(0, metal_n),
                                     refract_vload_v(0, metal_k),
                                     refract_int_mask_v(refract_vload_v(0, metal)));
+      if (REFRACT_FILM)
+        REFRACT_FN(apply_film)(&o, refract_vload_v(0, film_rs), refract_vload_v(0, film_rp),
+                               refract_vload_v(0, film_ts), refract_vload_v(0, film_tp),
+                               refract_int_mask_v(refract_vload_v(0, coated)));
       if (REFRACT_ABSORPTION)
         REFRACT_FN(apply_absorption)(&o, i, n, refract_vload_v(0, alpha_out),
                                      refract_vload_v(0, alpha_in), refract_vload_v(0, path));

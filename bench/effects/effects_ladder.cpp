@@ -278,6 +278,8 @@ int main(int argc, char** argv) {
                               sized(rp, o.reflectance_p, n),
                               sized(eta, o.eta, n),
                               sized(cos_t, o.cos_theta_t, n),
+                              {},
+                              {},
                               {}};
       st.resize(o.status ? n : 0);
       res.status = st;

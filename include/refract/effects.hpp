@@ -50,6 +50,9 @@ struct Effects {
   /// A conductor's n, k or an absorption varies over the rays' wavelengths: the kernel reads
   /// each ray's wavelength for them (even where the indices are fixed).
   bool effect_wavelength = false;
+  /// Thin-film coatings change an output listed (a reflectance), or transmittance_s/_p are
+  /// listed: the characteristic-matrix R and T of each coated interface.
+  bool film = false;
 
   /// Whether the rays carry a wavelength the kernel reads (dispersion, or the effects above).
   bool needs_wavelength() const { return dispersion != Dispersion::none || effect_wavelength; }
@@ -66,7 +69,7 @@ struct REFRACT_SCENE_API Explained {
   Effects effects;
   /// One entry per effect: each output of the table ("transmitted", ..., "cos_theta_t"), then
   /// "tir_handling", "tir_policy", "fresnel", "dispersion", "per_ray_interfaces", "conductor",
-  /// "absorption", "effect_wavelength": why it is on or off.
+  /// "absorption", "film", "effect_wavelength": why it is on or off.
   std::vector<std::pair<std::string, std::string>> reasons;
 
   /// The reason given for `effect`; throws refract::Error for a name not in reasons.

@@ -97,6 +97,9 @@ struct REFRACT_ENGINE_API KernelConfig {
   /// The effect table is read at each ray's wavelength (a conductor's n, k or an absorption
   /// that varies with it).
   bool effect_wavelength = false;
+  /// Thin-film coatings: the characteristic-matrix reflectance and transmittance (s, p) of
+  /// coated interfaces, and transmittance_s/_p.
+  bool film = false;
   bool operator==(const KernelConfig&) const = default;
   /// The OpenCL build options that select this configuration.
   std::string build_options() const;
@@ -214,6 +217,9 @@ struct EffectInputs {
   bool absorption = false;
   /// The effect table depends on the wavelength: the batch's wavelength is read for it.
   bool effect_wavelength = false;
+  /// Thin-film coatings on some interfaces (their layers in the effect table), and the
+  /// transmittance_s/_p outputs.
+  bool film = false;
   /// The effect table (kernels/effect_tables.cl), in the tier's arithmetic type, with one
   /// entry per interface (interface_count, or 1): needed with conductor or absorption.
   cl::Buffer effect_table;

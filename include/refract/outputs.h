@@ -31,7 +31,10 @@
                                                 n its real part), 0 if invalid */              \
   X(cos_theta_t, COS_THETA_T, SCALAR, 0)     /* cos(theta_t), 0 without T or invalid input */  \
   X(transmittance, TRANSMITTANCE, SCALAR, 0) /* Beer-Lambert exp(-alpha path_length) in the   \
-                                                medium T enters; 0 without T or invalid */
+                                                medium T enters; 0 without T or invalid */     \
+  X(transmittance_s, TRANSMITTANCE_S, SCALAR, 0) /* power fraction through the interface and  \
+                                                    its coating, s: 1 - R_s if bare; 0 no T */ \
+  X(transmittance_p, TRANSMITTANCE_P, SCALAR, 0) /* the same for p */
 
 #define REFRACT_INPUTS(X)                                                          \
   X(incident, INCIDENT, VECTOR, 1)           /* I, towards the surface */          \

@@ -32,9 +32,21 @@ using refract::FresnelModel;
 using refract::TirPolicy;
 using DispersionModel = refract::Dispersion;
 
-/// One interface. N points into `outside`; `inside` is on the other side.
+/// One layer of a thin-film coating: a dielectric (a material of the scene or the catalogue)
+/// and its thickness in nm.
+struct Layer {
+  std::string material;
+  double thickness_nm = 0;
+  bool operator==(const Layer&) const = default;
+};
+
+/// One interface. N points into `outside`; `inside` is on the other side. `coating`: thin-film
+/// layers on it, listed from the outside to the inside (none: a bare interface); the refracted
+/// direction is that of the bare interface (parallel layers), the reflectance and the
+/// transmittance those of the coated one.
 struct Interface {
   std::string name, outside, inside;
+  std::vector<Layer> coating = {};
 };
 
 struct REFRACT_SCENE_API Scene {
@@ -100,6 +112,9 @@ class REFRACT_SCENE_API Builder {
   Builder& material(std::string name, materials::Material m);
   /// outside and inside name a material defined above or a catalogue material.
   Builder& interface(std::string name, std::string outside, std::string inside);
+  /// An interface with a thin-film coating (layers from the outside to the inside).
+  Builder& interface(std::string name, std::string outside, std::string inside,
+                     std::vector<Layer> coating);
   Builder& sides(Scene::Sides s);
   Builder& wavelength_nm(double lo, double hi);
   Builder& output(std::string name);

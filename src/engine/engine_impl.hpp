@@ -44,12 +44,13 @@ struct Engine::Impl {
   /// that changed (clSetKernelArg is most of the library's per-call cost on PoCL). Arguments
   /// keep their values between launches (OpenCL 1.2, 5.9.2), so skipping an equal one is exact.
   struct PooledKernel {
-    static constexpr cl_uint kMaxArgs = 32;
+    // Two per input and output of the table (buffer, offset) and 8 more: outputs.h can grow.
+    static constexpr cl_uint kMaxArgs = 64;
     cl::Kernel kernel;
     /// Work-group size of wide launches: 256, or less where the kernel allows less.
     std::size_t local_size = 256;
     std::array<std::uint64_t, kMaxArgs> value{};  // bit pattern (cl_mem handle for buffers)
-    std::uint32_t known = 0;                      // bit a: value[a] is what the kernel holds
+    std::uint64_t known = 0;                      // bit a: value[a] is what the kernel holds
 
     /// kernel.setArg(index, v) unless the kernel already holds v.
     template <class T>
@@ -61,7 +62,8 @@ struct Engine::Impl {
         static_assert(std::is_trivially_copyable_v<T> && sizeof(T) <= sizeof(bits));
         std::memcpy(&bits, &v, sizeof(T));
       }
-      const std::uint32_t bit = std::uint32_t{1} << index;
+      if (index >= kMaxArgs) throw Error("PooledKernel: argument index beyond kMaxArgs");
+      const std::uint64_t bit = std::uint64_t{1} << index;
       if ((known & bit) != 0 && value[index] == bits) return;
       known &= ~bit;  // unknown if setArg throws
       kernel.setArg(index, v);

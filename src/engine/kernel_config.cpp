@@ -42,7 +42,9 @@ void KernelConfig::check() const {
         "not IndexSource::arguments");
   if (outputs.transmittance && !absorption)
     throw ArgumentError("KernelConfig: the transmittance output needs absorption");
-  if (effect_wavelength && !conductor && !absorption)
+  if ((outputs.transmittance_s || outputs.transmittance_p) && !film)
+    throw ArgumentError("KernelConfig: transmittance_s and transmittance_p need film");
+  if (effect_wavelength && !conductor && !absorption && !film)
     throw ArgumentError(
         "KernelConfig::effect_wavelength reads the effect table, which only conductor and "
         "absorption have");
@@ -66,6 +68,7 @@ std::uint64_t KernelConfig::key() const {
   put(conductor ? 1 : 0, 1);
   put(absorption ? 1 : 0, 1);
   put(effect_wavelength ? 1 : 0, 1);
+  put(film ? 1 : 0, 1);
   return k;
 }
 
@@ -93,6 +96,7 @@ std::string KernelConfig::build_options() const {
   o += flag("CONDUCTOR", conductor);
   o += flag("ABSORPTION", absorption);
   o += flag("EFFECT_WAVELENGTH", effect_wavelength);
+  o += flag("FILM", film);
   switch (precision) {
     case Precision::float_fast:
       // What -cl-fast-relaxed-math means by the specification, spelled out: Intel's CPU runtime

@@ -101,7 +101,7 @@ std::string batch_program_source(const KernelConfig& config) {
     s += with_line_marker(f);
   // Lane set 1 always (one-ray builds and the tail of the others), then the work-item's width.
   // The interfaces' own effects (a conductor, absorption) only where the build has them.
-  const bool effects = config.conductor || config.absorption;
+  const bool effects = config.conductor || config.absorption || config.film;
   const std::initializer_list<std::string_view> plain = {"trace_rays.cl", layout_file,
                                                          "outputs.cl"},
                                                 with_effects = {"trace_rays.cl", layout_file,

@@ -97,10 +97,15 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   c.conductor = fx.conductor;
   c.absorption = fx.absorption;
   c.effect_wavelength = fx.effect_wavelength;
-  if ((fx.conductor || fx.absorption) && fx.effect_table() == nullptr)
+  c.film = fx.film;
+  if ((fx.conductor || fx.absorption || fx.film) && fx.effect_table() == nullptr)
     throw ArgumentError(
-        "conductor and absorption need the effect table (EffectInputs::effect_table)");
-  if (fx.effect_wavelength && !fx.conductor && !fx.absorption)
+        "conductor, absorption and film need the effect table (EffectInputs::effect_table)");
+  if ((outputs.transmittance_s || outputs.transmittance_p) &&
+      (!fx.film || fx.fresnel != FresnelModel::exact))
+    throw ArgumentError(
+        "transmittance_s and transmittance_p need EffectInputs::film and FresnelModel::exact");
+  if (fx.effect_wavelength && !fx.conductor && !fx.absorption && !fx.film)
     throw ArgumentError(
         "EffectInputs::effect_wavelength is set but neither conductor nor absorption reads the "
         "effect table");

@@ -219,6 +219,36 @@ Explained analyse(const Scene& s) {
                                    "'s alpha = 4 pi kappa/lambda varies over the rays' wavelengths";
         }
   }
+  // ---- Thin films: coatings change the reflectances and transmittances, not the directions ----
+  std::string film_why, coated;
+  for (const auto& f : s.interfaces) {
+    if (f.coating.empty()) continue;
+    std::string layers;
+    for (const auto& l : f.coating)
+      layers += (layers.empty() ? "" : ", ") + l.material + " " + fmt(l.thickness_nm, 6) + " nm";
+    coated += (coated.empty() ? "" : "; ") + ("interface '" + f.name + "': " + layers);
+  }
+  const bool film_outputs =
+      s.wants("reflectance") || s.wants("reflectance_s") || s.wants("reflectance_p");
+  const bool transmittances = s.wants("transmittance_s") || s.wants("transmittance_p");
+  e.film = transmittances || (!coated.empty() && film_outputs);
+  if (coated.empty())
+    film_why = transmittances ? "no interface is coated: transmittance_s/_p are 1 - R of the bare "
+                                "interfaces"
+                              : "no interface is coated";
+  else if (!e.film)
+    film_why =
+        "coatings change only the reflectances and transmittances, none listed (" + coated + ")";
+  else
+    film_why = "characteristic matrices (s, p) per ray and wavelength: " + coated;
+  if (e.film && !coated.empty() && s.wavelength_nm &&
+      s.wavelength_nm->second > s.wavelength_nm->first) {
+    // The phase 2 pi n d cos / lambda depends on every ray's wavelength.
+    e.effect_wavelength = true;
+    effect_wavelength_why += (effect_wavelength_why.empty() ? "" : "; ") +
+                             std::string("the coatings' phases vary with the wavelength");
+  }
+
   if (effect_wavelength_why.empty())
     effect_wavelength_why = "no effect of an interface varies with the rays' wavelength";
 
@@ -252,7 +282,9 @@ Explained analyse(const Scene& s) {
   say("tir_policy", policy_why);
 
   // ---- Fresnel: only where a reflectance is an output ----
-  const bool polarised = e.outputs.reflectance_s || e.outputs.reflectance_p;
+  // transmittance_s/_p of a bare interface are 1 - R_s/_p: the exact equations too.
+  const bool polarised = e.outputs.reflectance_s || e.outputs.reflectance_p ||
+                         e.outputs.transmittance_s || e.outputs.transmittance_p;
   std::string fresnel_why;
   if (!e.outputs.reflectance && !polarised) {
     fresnel_why = "no reflectance, reflectance_s or reflectance_p in outputs";
@@ -284,6 +316,7 @@ Explained analyse(const Scene& s) {
                                 : "one interface: its two indices apply to every ray");
   say("conductor", conductor_why);
   say("absorption", absorption_why);
+  say("film", film_why);
   say("effect_wavelength", effect_wavelength_why);
   return x;
 }
@@ -298,6 +331,7 @@ std::string value_of(const Effects& e, std::string_view name) {
   if (name == "per_ray_interfaces") return on(e.per_ray_interfaces);
   if (name == "conductor") return on(e.conductor);
   if (name == "absorption") return on(e.absorption);
+  if (name == "film") return on(e.film);
   if (name == "effect_wavelength") return on(e.effect_wavelength);
   throw Error("no effect named '" + std::string(name) + "'");
 }

@@ -343,7 +343,7 @@ Scene read_document(const json& doc, const Reader& r) {
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string p = child("/interfaces", i);
     const json& in = r.object(list[i], p, "an interface with name, outside and inside");
-    r.only_keys(in, p, {"name", "outside", "inside"});
+    r.only_keys(in, p, {"name", "outside", "inside", "coating"});
     Interface f;
     f.name = r.string(r.required(in, p, "name", "the interface's name"), child(p, "name"),
                       "the interface's name");
@@ -351,6 +351,22 @@ Scene read_document(const json& doc, const Reader& r) {
                          child(p, "outside"), "a material name");
     f.inside = r.string(r.required(in, p, "inside", "the material behind the surface"),
                         child(p, "inside"), "a material name");
+    if (const json* c = r.optional(in, "coating")) {
+      const std::string cp = child(p, "coating");
+      r.array(*c, cp, "layers from the outside to the inside");
+      for (std::size_t j = 0; j < c->size(); ++j) {
+        const std::string lp = child(cp, j);
+        const json& layer = r.object((*c)[j], lp, "a layer with material and thickness_nm");
+        r.only_keys(layer, lp, {"material", "thickness_nm"});
+        Layer l;
+        l.material = r.string(r.required(layer, lp, "material", "the layer's material"),
+                              child(lp, "material"), "a material name");
+        l.thickness_nm =
+            r.number(r.required(layer, lp, "thickness_nm", "the layer's thickness in nm"),
+                     child(lp, "thickness_nm"), "a thickness in nm");
+        f.coating.push_back(std::move(l));
+      }
+    }
     s.interfaces.push_back(std::move(f));
   }
 
@@ -419,10 +435,41 @@ Scene finish(Scene s) {
                  "; the catalogue has: " + mat::catalogue_names());
     }
   }
+  // Coating layers: scene or catalogue dielectrics of finite thickness >= 0.
+  for (std::size_t i = 0; i < s.interfaces.size(); ++i) {
+    const Interface& f = s.interfaces[i];
+    for (std::size_t j = 0; j < f.coating.size(); ++j) {
+      const std::string lp = child(child(child("/interfaces", i), "coating"), j);
+      const Layer& l = f.coating[j];
+      if (!std::isfinite(l.thickness_nm) || !(l.thickness_nm >= 0))
+        r.fail(child(lp, "thickness_nm"),
+               "thickness " + number(l.thickness_nm) + " nm must be finite and >= 0");
+      const mat::Material* m = nullptr;
+      if (auto it = s.materials.find(l.material); it != s.materials.end())
+        m = &it->second;
+      else if (auto u = used.find(l.material); u != used.end())
+        m = &u->second;
+      else if ((m = mat::find_in_catalogue(l.material)))
+        used.emplace(l.material, *m);
+      if (!m)
+        r.fail(child(lp, "material"), "unknown material '" + l.material +
+                                          "' (coating of interface '" + f.name +
+                                          "'); the catalogue has: " + mat::catalogue_names());
+      if (m->is_conductor() || m->absorption.any())
+        r.fail(child(lp, "material"), "coating layers are lossless dielectrics; '" + l.material +
+                                          "' is " +
+                                          (m->is_conductor() ? "a conductor" : "absorbing"));
+    }
+  }
   s.materials.merge(used);
   // Light arrives at a metal from the dielectric N points into: a conductor is an inside.
   for (std::size_t i = 0; i < s.interfaces.size(); ++i) {
     const Interface& f = s.interfaces[i];
+    if (!f.coating.empty() && s.materials.at(f.inside).is_conductor())
+      r.fail(child(child("/interfaces", i), "coating"),
+             "interface '" + f.name +
+                 "': coatings on a conductor are not supported (the "
+                 "characteristic matrices here take a dielectric substrate)");
     if (s.materials.at(f.outside).is_conductor())
       r.fail(child(child("/interfaces", i), "outside"),
              "material '" + f.outside + "' is a conductor (interface '" + f.name +
@@ -446,7 +493,9 @@ Scene finish(Scene s) {
     r.fail("/fresnel", "'none' is no Fresnel model; expected one of: exact, schlick");
   if (s.dispersion == Dispersion::none)
     r.fail("/dispersion", "'none' is no dispersion model; expected one of: formula, table");
-  if (s.fresnel == FresnelModel::schlick && (s.wants("reflectance_s") || s.wants("reflectance_p")))
+  if (s.fresnel == FresnelModel::schlick &&
+      (s.wants("reflectance_s") || s.wants("reflectance_p") || s.wants("transmittance_s") ||
+       s.wants("transmittance_p")))
     r.fail("/fresnel",
            "schlick gives only the unpolarised reflectance; reflectance_s and reflectance_p "
            "need fresnel 'exact'");
@@ -460,6 +509,16 @@ Scene finish(Scene s) {
   }
   for (std::size_t i = 0; i < s.interfaces.size(); ++i) {
     const Interface& f = s.interfaces[i];
+    for (std::size_t j = 0; j < f.coating.size(); ++j) {
+      const mat::Material& m = s.materials.at(f.coating[j].material);
+      const double lo = s.wavelength_nm ? s.wavelength_nm->first : mat::d_line_nm;
+      const double hi = s.wavelength_nm ? s.wavelength_nm->second : mat::d_line_nm;
+      try {
+        (void)mat::index_bounds(m, lo, hi);
+      } catch (const ArgumentError& e) {
+        r.fail(child(child(child(child("/interfaces", i), "coating"), j), "material"), e.what());
+      }
+    }
     for (const auto& [field, ref] : sides_of(f)) {
       const mat::Material& m = s.materials.at(*ref);
       const std::string use = "material '" + m.name + "' (" + field + " of interface '" + f.name +
@@ -690,7 +749,14 @@ Builder& Builder::material(std::string name, materials::Material m) {
 }
 
 Builder& Builder::interface(std::string name, std::string outside, std::string inside) {
-  draft_.interfaces.push_back({std::move(name), std::move(outside), std::move(inside)});
+  draft_.interfaces.push_back({std::move(name), std::move(outside), std::move(inside), {}});
+  return *this;
+}
+
+Builder& Builder::interface(std::string name, std::string outside, std::string inside,
+                            std::vector<Layer> coating) {
+  draft_.interfaces.push_back(
+      {std::move(name), std::move(outside), std::move(inside), std::move(coating)});
   return *this;
 }
 

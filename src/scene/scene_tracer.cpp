@@ -52,6 +52,7 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
     fx.outputs = Outputs::all();
     // transmittance needs a path length per ray, which only a scene that asks for it has.
     fx.outputs.transmittance = fx.absorption;
+    fx.outputs.transmittance_s = fx.outputs.transmittance_p = fx.film;
     fx.tir_handling = true;
     fx.fresnel = FresnelModel::exact;
     fx.per_ray_interfaces = fx.per_ray_interfaces || scene_.interfaces.size() > 1;
@@ -68,6 +69,7 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   effects_.conductor = fx.conductor;
   effects_.absorption = fx.absorption;
   effects_.effect_wavelength = fx.effect_wavelength;
+  effects_.film = fx.film;
 
   // The indices: one pair as arguments, a constant pair per interface, or per-ray dispersion.
   const double fixed_nm = effects::fixed_wavelength_nm(scene_);
@@ -137,7 +139,7 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
     effects_.interface_count = static_cast<std::uint32_t>(scene_.interfaces.size());
     effects_.interfaces = upload(table);
   }
-  if (fx.conductor || fx.absorption) {
+  if (fx.conductor || fx.absorption || fx.film) {
     effects_.effect_table = upload(effect_table(fixed_nm, fx.effect_wavelength));
     // The kernel bounds per-ray interface indices by interface_count.
     effects_.interface_count = static_cast<std::uint32_t>(scene_.interfaces.size());
@@ -161,6 +163,19 @@ std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_waveleng
       *kappa = per_wavelength ? m.absorption.kappa : 0.0;
     };
     absorption(scene_.material(i.outside), record + 2, record + 3);
+    if (!i.coating.empty()) {
+      // Layers from the outside in: thickness, then the index as a formula (a constant at one
+      // wavelength), as kernels/effect_tables.cl reads them.
+      t[kEffectHeader + kEffectRecord * k + 6] = static_cast<double>(i.coating.size());
+      t[kEffectHeader + kEffectRecord * k + 7] = static_cast<double>(t.size());
+      for (const scene::Layer& l : i.coating) {
+        const materials::Material& m = scene_.material(l.material);
+        t.push_back(l.thickness_nm);
+        append_formula(
+            t, per_wavelength ? m.formula : materials::constant("", m.index(fixed_nm)).formula);
+      }
+      record = &t[kEffectHeader + kEffectRecord * k];
+    }
     const materials::Material& in = scene_.material(i.inside);
     if (!in.is_conductor()) {
       absorption(in, record + 4, record + 5);

@@ -200,8 +200,8 @@ TEST(EffectsOutputs, OnlyTheListedOutputs) {
   const Effects e = analyse_file("air_water_entering.json").effects;
   EXPECT_TRUE(e.outputs.transmitted);
   EXPECT_TRUE(e.outputs.cos_theta_t);
-  EXPECT_FALSE(e.outputs.reflected || e.outputs.status || e.outputs.reflectance || e.outputs.reflectance_s || e.outputs.reflectance_p ||
-               e.outputs.eta);
+  EXPECT_FALSE(e.outputs.reflected || e.outputs.status || e.outputs.reflectance ||
+               e.outputs.reflectance_s || e.outputs.reflectance_p || e.outputs.eta);
   EXPECT_EQ(e.fresnel, refract::FresnelModel::none);
   EXPECT_FALSE(e.needs_reflected_direction());
 }
@@ -210,7 +210,7 @@ TEST(EffectsOutputs, ReflectPolicyNeedsTheReflectedDirectionButNoFresnel) {
   const Explained x = analyse_file("sphere_tir_reflect.json");
   EXPECT_TRUE(x.effects.tir_handling);
   EXPECT_EQ(x.effects.tir_policy, TirPolicy::reflect);
-  EXPECT_FALSE(x.effects.outputs.reflected);                   // not an output ...
+  EXPECT_FALSE(x.effects.outputs.reflected);           // not an output ...
   EXPECT_TRUE(x.effects.needs_reflected_direction());  // ... but computed for TIR rays
   EXPECT_EQ(x.effects.fresnel, refract::FresnelModel::none);
   EXPECT_THAT(x.reason("reflected"), HasSubstr("tir: reflect"));
@@ -279,8 +279,9 @@ TEST(EffectsReasons, OneReasonPerEffectInMemberOrder) {
   EXPECT_THROW((void)x.reason("colour"), refract::Error);
   // Every output is on; exact Fresnel for the s/p split; several interfaces; dispersive.
   const Effects& e = x.effects;
-  EXPECT_TRUE(e.outputs.transmitted && e.outputs.reflected && e.outputs.status && e.outputs.reflectance && e.outputs.reflectance_s &&
-              e.outputs.reflectance_p && e.outputs.eta && e.outputs.cos_theta_t);
+  EXPECT_TRUE(e.outputs.transmitted && e.outputs.reflected && e.outputs.status &&
+              e.outputs.reflectance && e.outputs.reflectance_s && e.outputs.reflectance_p &&
+              e.outputs.eta && e.outputs.cos_theta_t);
   EXPECT_EQ(e.fresnel, refract::FresnelModel::exact);
   EXPECT_TRUE(e.per_ray_interfaces);
   EXPECT_EQ(e.dispersion, refract::Dispersion::formula);

@@ -108,6 +108,8 @@ Traced<Real> trace(SceneTracer& tracer, const Input& in) {
                                         a.reflectance_p,
                                         a.eta,
                                         a.cos_theta_t,
+                                        {},
+                                        {},
                                         {}});
   const std::pair<const char*, const std::vector<Real>*> outs[] = {
       {"transmitted", &a.transmitted},     {"reflected", &a.reflected},

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -62,7 +63,8 @@ struct Fan {
 
 template <class Real>
 struct Traced {
-  std::vector<Real> transmitted, reflected, reflectance, rs, rp, eta, cos_t, transmittance;
+  std::vector<Real> transmitted, reflected, reflectance, rs, rp, eta, cos_t, transmittance,
+      transmittance_s, transmittance_p;
   std::vector<std::uint8_t> status;
 };
 
@@ -94,11 +96,13 @@ Traced<Real> trace(SceneTracer& tracer, const Fan& f) {
   out.eta = sized(o.eta, t.eta, 1);
   out.cos_theta_t = sized(o.cos_theta_t, t.cos_t, 1);
   out.transmittance = sized(o.transmittance, t.transmittance, 1);
+  out.transmittance_s = sized(o.transmittance_s, t.transmittance_s, 1);
+  out.transmittance_p = sized(o.transmittance_p, t.transmittance_p, 1);
   if (o.status) t.status.assign(n, kPoisonStatus);
   out.status = t.status;
   tracer.trace(rays, out);
   for (const auto* v : {&t.transmitted, &t.reflected, &t.reflectance, &t.rs, &t.rp, &t.eta,
-                        &t.cos_t, &t.transmittance})
+                        &t.cos_t, &t.transmittance, &t.transmittance_s, &t.transmittance_p})
     for (std::size_t k = 0; k < v->size(); ++k)
       EXPECT_FALSE(is_poison((*v)[k])) << "element " << k << " never written";
   for (std::size_t k = 0; k < t.status.size(); ++k) EXPECT_LE(t.status[k], 2) << "ray " << k;
@@ -536,7 +540,8 @@ void expect_same(const std::vector<Real>& a, const std::vector<Real>& b, const c
 }
 
 TEST(SurfaceEffects, SpecialisedKernelsAreBitIdenticalToEverythingOn) {
-  for (const char* file : {"silvered_prism.json", "gold_mirror.json", "absorbing_glass.json"})
+  for (const char* file :
+       {"silvered_prism.json", "gold_mirror.json", "absorbing_glass.json", "coated_lens.json"})
     for (Precision p : {Precision::float32, Precision::float64})
       for (int lanes : {1, 16}) {
         if (needs_fp64(p) && !engine().device().fp64) continue;
@@ -565,6 +570,8 @@ TEST(SurfaceEffects, SpecialisedKernelsAreBitIdenticalToEverythingOn) {
           expect_same(a.rp, b.rp, "reflectance_p");
           expect_same(a.eta, b.eta, "eta");
           expect_same(a.transmittance, b.transmittance, "transmittance");
+          expect_same(a.transmittance_s, b.transmittance_s, "transmittance_s");
+          expect_same(a.transmittance_p, b.transmittance_p, "transmittance_p");
           if (!a.status.empty()) {
             EXPECT_EQ(a.status, b.status);
           }
@@ -577,6 +584,126 @@ TEST(SurfaceEffects, SpecialisedKernelsAreBitIdenticalToEverythingOn) {
         else
           compare(trace<float>(special, f), trace<float>(all, f));
       }
+}
+
+}  // namespace
+}  // namespace refract::test
+
+namespace refract::test {
+namespace {
+
+// ---- Thin-film coatings ----
+
+scene::Scene coated(double n0, double ns, std::vector<std::pair<double, double>> layers,
+                    std::optional<std::pair<double, double>> nm = std::nullopt) {
+  std::vector<scene::Layer> coating;
+  scene::Builder b("coated");
+  b.material("incident", n0).material("substrate", ns);
+  for (std::size_t j = 0; j < layers.size(); ++j) {
+    const std::string name = "layer" + std::to_string(j);
+    b.material(name, layers[j].first);
+    coating.push_back({name, layers[j].second});
+  }
+  b.interface("coated", "incident", "substrate", coating);
+  if (nm) b.wavelength_nm(nm->first, nm->second);
+  return b.output("status")
+      .output("reflectance")
+      .output("reflectance_s")
+      .output("reflectance_p")
+      .output("transmittance_s")
+      .output("transmittance_p")
+      .build();
+}
+
+TEST(ThinFilm, QuarterWaveLayerAtItsDesignWavelength) {
+  // MgF2-like n1 = 1.38 on glass 1.52 in air, a quarter wave at 550 nm, normal incidence:
+  // R = ((n0 ns - n1^2)/(n0 ns + n1^2))^2. And the ideal n1 = sqrt(n0 ns) reflects nothing.
+  if (!engine().device().fp64) GTEST_SKIP() << "no fp64";
+  TraceOptions options;
+  options.precision = Precision::float64;
+  double worst = 0;
+  for (double n1 : {1.38, std::sqrt(1.52), 2.1}) {
+    SceneTracer tracer(engine(), coated(1.0, 1.52, {{n1, 550 / (4 * n1)}}, std::pair{550.0, 550.0}),
+                       options);
+    Fan f;
+    f.add(0, false, 550);
+    const Traced<double> t = trace<double>(tracer, f);
+    const double q = (1.52 - n1 * n1) / (1.52 + n1 * n1);
+    worst = std::max({worst, std::abs(t.rs[0] - q * q), std::abs(t.rp[0] - q * q)});
+    EXPECT_EQ(t.status[0], 0);
+  }
+  EXPECT_LE(worst, 2e-16);  // measured 8.3e-17
+  RecordProperty("max_error", scientific(worst));
+}
+
+TEST(ThinFilm, LosslessFilmsConserveEnergyAtEveryAngle) {
+  // A four-layer anti-reflection stack and a soap film, rays from both sides at every angle:
+  // R + T = 1 for s and for p where the ray is refracted; R = 1, T = 0 under TIR.
+  for (Precision p : {Precision::float32, Precision::float64}) {
+    if (needs_fp64(p) && !engine().device().fp64) continue;
+    TraceOptions options;
+    options.precision = p;
+    double worst = 0;
+    for (const scene::Scene& s :
+         {coated(1.0, 1.52, {{1.38, 99.6}, {2.1, 130.9}, {1.8, 76.4}, {1.38, 99.6}},
+                 std::pair{400.0, 700.0}),
+          coated(1.0, 1.0, {{1.33, 320.0}}, std::pair{400.0, 700.0})}) {
+      SceneTracer tracer(engine(), s, options);
+      Fan f;
+      for (int d = 0; d <= 180; ++d) f.add(d * 0.5, d % 2 == 1, 400 + 300 * (d / 180.0));
+      auto check = [&](const auto& t) {
+        for (std::size_t r = 0; r < f.size(); ++r) {
+          if (t.status[r] == 1) {
+            EXPECT_EQ(t.transmittance_s.empty() ? 0 : t.transmittance_s[r], 0);
+            continue;
+          }
+          worst = std::max({worst, double(std::abs(t.rs[r] + t.transmittance_s[r] - 1)),
+                            double(std::abs(t.rp[r] + t.transmittance_p[r] - 1))});
+        }
+      };
+      if (p == Precision::float64)
+        check(trace<double>(tracer, f));
+      else
+        check(trace<float>(tracer, f));
+    }
+    // Measured: 4.8e-7 (float), 7.8e-16 (double).
+    EXPECT_LE(worst, p == Precision::float64 ? 1e-15 : 6e-7) << to_string(p);
+    RecordProperty(std::string("max_error_") + std::string(to_string(p)), scientific(worst));
+  }
+}
+
+TEST(ThinFilm, ZeroThicknessEqualsTheBareInterface) {
+  if (!engine().device().fp64) GTEST_SKIP() << "no fp64";
+  TraceOptions options;
+  options.precision = Precision::float64;
+  SceneTracer film(engine(), coated(1.0, 1.5, {{2.0, 0.0}, {1.2, 0.0}}), options);
+  SceneTracer bare(engine(), coated(1.0, 1.5, {}), options);
+  EXPECT_TRUE(film.config().film && bare.config().film);
+  Fan f;
+  for (int d = 0; d < 90; ++d) f.add(d, d % 3 == 0);
+  const Traced<double> a = trace<double>(film, f), b = trace<double>(bare, f);
+  double worst = 0;
+  for (std::size_t r = 0; r < f.size(); ++r) {
+    worst = std::max({worst, std::abs(a.rs[r] - b.rs[r]), std::abs(a.rp[r] - b.rp[r]),
+                      std::abs(a.transmittance_s[r] - b.transmittance_s[r]),
+                      std::abs(a.transmittance_p[r] - b.transmittance_p[r])});
+    EXPECT_EQ(a.status[r], b.status[r]);
+  }
+  EXPECT_LE(worst, 5e-16);  // measured 3.3e-16: the matrices against the Fresnel equations
+  RecordProperty("max_error", scientific(worst));
+}
+
+TEST(ThinFilm, ExplainSaysWhy) {
+  const effects::Explained x =
+      effects::analyse(coated(1.0, 1.52, {{1.38, 99.6}}, std::pair{400.0, 700.0}));
+  EXPECT_TRUE(x.effects.film);
+  EXPECT_TRUE(x.effects.effect_wavelength);
+  EXPECT_NE(x.reason("film").find("interface 'coated': layer0 99.6 nm"), std::string::npos)
+      << x.reason("film");
+  const effects::Explained off = effects::analyse(
+      scene::Builder("bare").interface("a", "air", "N-BK7").output("reflectance").build());
+  EXPECT_FALSE(off.effects.film);
+  EXPECT_EQ(off.reason("film"), "no interface is coated");
 }
 
 }  // namespace
