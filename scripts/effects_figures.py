@@ -5,8 +5,10 @@
 
 writes metal_reflectance.png: the catalogue's conductors (Johnson & Christy 1972; Rakic 1995)
 behind vacuum, their normal-incidence reflectance over 380-780 nm with n, k interpolated per ray
-on the device, and gold's R_s and R_p against the angle of incidence at 550 nm. Needs numpy and
-matplotlib (python3-numpy, python3-matplotlib from scripts/setup.sh).
+on the device, and gold's R_s and R_p against the angle of incidence at 550 nm; and
+thin_film.png: N-BK7 bare and with a quarter-wave MgF2 (n = 1.38) anti-reflection layer at
+normal incidence, and a soap film (n = 1.33 in air) reflectance against wavelength and thickness.
+Needs numpy and matplotlib (python3-numpy, python3-matplotlib from scripts/setup.sh).
 """
 import argparse
 import json
@@ -94,6 +96,51 @@ def main():
               f"R(650 nm) = {s[np.searchsorted(nm, 650)]:.4f}")
     rp = r["reflectance_p"][g]
     print(f"gold at 550 nm: R_p minimum {rp.min():.4f} at {angles[rp.argmin()]:.1f} degrees")
+    thin_film(a.refract, a.out)
+
+
+def thin_film(refract, out):
+    nm = np.arange(400, 701, 2.0)
+    thick = np.arange(0, 1001, 10.0)
+    scene = {
+        "description": "Bare and coated N-BK7, and soap films of many thicknesses, in air.",
+        "materials": {"MgF2": 1.38, "soap": 1.33},
+        "interfaces": [{"name": "bare", "outside": "air", "inside": "N-BK7"},
+                       {"name": "coated", "outside": "air", "inside": "N-BK7",
+                        "coating": [{"material": "MgF2", "thickness_nm": 550 / (4 * 1.38)}]}] +
+                      [{"name": f"soap{d:g}", "outside": "air", "inside": "air",
+                        "coating": [{"material": "soap", "thickness_nm": d}]} for d in thick],
+        "rays": {"sides": "entering", "wavelength_nm": [400, 700]},
+        "outputs": ["reflectance", "transmittance_s", "status"],
+    }
+    lens = 2 * len(nm)
+    incident = at_angle(np.zeros(lens + len(thick) * len(nm)))
+    wavelength = np.concatenate([nm, nm] + [nm] * len(thick))
+    interface = np.concatenate([np.zeros(len(nm)), np.ones(len(nm))] +
+                               [np.full(len(nm), 2 + j) for j in range(len(thick))])
+    with tempfile.TemporaryDirectory() as tmp:
+        r = trace(refract, Path(tmp), scene, incident, wavelength, interface)
+    if not np.all(r["status"] == 0):
+        sys.exit("expected every ray refracted")
+    R = r["reflectance"]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    left.plot(nm, 100 * R[:len(nm)], label="bare N-BK7", color="#555555")
+    left.plot(nm, 100 * R[len(nm):lens], label="quarter-wave MgF2 (550 nm)", color="#2b7bba")
+    left.set(xlabel="vacuum wavelength (nm)", ylabel="reflectance (%) at normal incidence",
+             title="Anti-reflection coating on N-BK7", ylim=(0, 5))
+    left.legend(loc="upper right")
+    soap = R[lens:].reshape(len(thick), len(nm))
+    im = right.imshow(soap.T, origin="lower", aspect="auto", cmap="magma",
+                      extent=[thick[0], thick[-1], nm[0], nm[-1]])
+    right.set(xlabel="soap film thickness (nm)", ylabel="vacuum wavelength (nm)",
+              title="Soap film (n = 1.33) in air: reflectance")
+    fig.colorbar(im, ax=right, label="reflectance at normal incidence")
+    fig.tight_layout()
+    fig.savefig(Path(out) / "thin_film.png", dpi=110)
+    i550 = np.searchsorted(nm, 550)
+    print(f"N-BK7 at 550 nm: bare R = {R[i550]:.5f}, coated R = {R[len(nm) + i550]:.5f}; "
+          f"coated R over 400-700 nm {R[len(nm):lens].min():.5f}-{R[len(nm):lens].max():.5f}")
+    print(f"soap film: largest R {soap.max():.4f}, at {thick[soap.max(axis=1).argmax()]:g} nm")
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ namespace {
 struct Buffers {
   cl::Buffer incident, normal, transmitted, reflected, status, reflectance, rs, rp, wavelength,
       interface_index, formula_table, lookup_table, constant_table, transmittance, path_length,
-      effect_table;
+      effect_table, ts, tp;
 };
 
 double median(std::vector<double> v) {
@@ -53,9 +53,10 @@ std::vector<float> n_bk7_formula_interface() {
 }
 
 /// The effect table of kernels/effect_tables.cl for the ladder's 4 constant interfaces: the
-/// fourth has gold inside (its Johnson & Christy rows, interpolated per ray over 400-700 nm), and
-/// every inside medium absorbs (alpha 0.1/mm).
-std::vector<float> gold_and_absorption_effect_table() {
+/// fourth has gold inside (its Johnson & Christy rows, interpolated per ray over 400-700 nm),
+/// every inside medium absorbs (alpha 0.1/mm), and the first has a quarter-wave MgF2-like layer
+/// (n = 1.38, 99.6 nm; read only by the thin-film rung).
+std::vector<float> effect_table_of_the_ladder() {
   const materials::Material& gold = materials::from_catalogue("gold");
   constexpr std::size_t header = 4, record = 8, interfaces = 4;
   std::vector<float> t(header + record * interfaces, 0.0f);
@@ -65,6 +66,10 @@ std::vector<float> gold_and_absorption_effect_table() {
   t[header + record * 3 + 1] = float(t.size());
   for (const std::vector<double>* column : {&gold.nk_nm, &gold.nk_n, &gold.nk_k})
     t.insert(t.end(), column->begin(), column->end());
+  // The layer: its thickness, then its index as a constant formula (kind 0, terms 0, a = n).
+  t[header + 6] = 1;
+  t[header + 7] = float(t.size());
+  t.insert(t.end(), {99.6f, 0.0f, 0.0f, 1.38f, 0, 0, 0, 0, 0, 0, 0, 0});
   return t;
 }
 
@@ -138,18 +143,20 @@ int main(int argc, char** argv) {
   std::vector<float> constants = {0, 0, 0, 0};
   for (int i = 0; i < 4; ++i) constants.insert(constants.end(), {1.0f, 1.4f + 0.1f * i});
   b.constant_table = in(constants);
-  std::vector<float> effect_table = gold_and_absorption_effect_table(), path(n);
+  std::vector<float> effect_table = effect_table_of_the_ladder(), path(n);
   for (std::size_t k = 0; k < n; ++k) path[k] = float(10 * uniform());
   b.effect_table = in(effect_table);
   b.path_length = in(path);
   b.transmittance = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
+  b.ts = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
+  b.tp = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
 
   struct Step {
     const char* name;
     bool r, status, tir, reflectance, polarised;
     FresnelModel fresnel;
     IndexSource indices;
-    bool conductor = false, absorption = false;
+    bool conductor = false, absorption = false, film = false;
   };
   const Step ladder[] = {
       {"T only", false, false, false, false, false, FresnelModel::none, IndexSource::arguments},
@@ -172,6 +179,8 @@ int main(int argc, char** argv) {
        IndexSource::interfaces, true},
       {"+ absorption (transmittance)", true, true, true, true, true, FresnelModel::exact,
        IndexSource::interfaces, true, true},
+      {"+ thin film (1 of 4 coated; T_s, T_p)", true, true, true, true, true, FresnelModel::exact,
+       IndexSource::interfaces, true, true, true},
   };
   nlohmann::json rows = nlohmann::json::array();
   // Every step's batch and effects first; then rounds in which every step runs once, so that the
@@ -208,14 +217,20 @@ int main(int argc, char** argv) {
       fx.interface_count = 4;
       bytes[i] += 4;
     }
-    if (s.conductor || s.absorption) {
+    if (s.conductor || s.absorption || s.film) {
       // n, k of the conductor at each ray's wavelength (which the ray now carries).
       fx.conductor = s.conductor;
       fx.absorption = s.absorption;
+      fx.film = s.film;
       fx.effect_wavelength = true;
       fx.effect_table = b.effect_table;
       batch.wavelength.buffer = b.wavelength;
       bytes[i] += 4;
+    }
+    if (s.film) {
+      batch.transmittance_s.buffer = b.ts;
+      batch.transmittance_p.buffer = b.tp;
+      bytes[i] += 8;
     }
     if (s.absorption) {
       batch.path_length.buffer = b.path_length;
@@ -237,12 +252,12 @@ int main(int argc, char** argv) {
       "median of %d interleaved rounds; rays per work-item %s, streaming stores %s\n",
       n, log2, repeats, rays_per_item == 0 ? "auto" : std::to_string(rays_per_item).c_str(),
       streaming.c_str());
-  std::printf("%-34s %10s %10s %10s %10s\n", "step", "ms", "Mrays/s", "GB/s", "bytes/ray");
+  std::printf("%-40s %10s %10s %10s %10s\n", "step", "ms", "Mrays/s", "GB/s", "bytes/ray");
   const double base = median(times[0]);
   for (std::size_t i = 0; i < steps; ++i) {
     double t = median(times[i]);
     double mrays = n / t / 1e6, gbs = bytes[i] * n / t / 1e9;
-    std::printf("%-34s %10.2f %10.1f %10.1f %10.0f   (x%.2f of T only)\n", ladder[i].name, t * 1e3,
+    std::printf("%-40s %10.2f %10.1f %10.1f %10.0f   (x%.2f of T only)\n", ladder[i].name, t * 1e3,
                 mrays, gbs, bytes[i], t / base);
     rows.push_back({{"kind", "effects_ladder"},
                     {"step", ladder[i].name},

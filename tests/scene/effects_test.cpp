@@ -275,7 +275,7 @@ TEST(EffectsReasons, OneReasonPerEffectInMemberOrder) {
                                           "reflectance_s", "reflectance_p", "eta", "cos_theta_t",
                                           "transmittance", "tir_handling", "tir_policy", "fresnel",
                                           "dispersion", "per_ray_interfaces", "conductor",
-                                          "absorption", "effect_wavelength"));
+                                          "absorption", "film", "effect_wavelength"));
   EXPECT_THROW((void)x.reason("colour"), refract::Error);
   // Every output is on; exact Fresnel for the s/p split; several interfaces; dispersive.
   const Effects& e = x.effects;
