@@ -273,9 +273,10 @@ TEST(EffectsReasons, OneReasonPerEffectInMemberOrder) {
   }
   EXPECT_THAT(names, testing::ElementsAre("transmitted", "reflected", "status", "reflectance",
                                           "reflectance_s", "reflectance_p", "eta", "cos_theta_t",
-                                          "transmittance", "tir_handling", "tir_policy", "fresnel",
-                                          "dispersion", "per_ray_interfaces", "conductor",
-                                          "absorption", "film", "effect_wavelength"));
+                                          "transmittance", "transmittance_s", "transmittance_p",
+                                          "tir_handling", "tir_policy", "fresnel", "dispersion",
+                                          "per_ray_interfaces", "conductor", "absorption", "film",
+                                          "effect_wavelength"));
   EXPECT_THROW((void)x.reason("colour"), refract::Error);
   // Every output is on; exact Fresnel for the s/p split; several interfaces; dispersive.
   const Effects& e = x.effects;
