@@ -1,8 +1,9 @@
 // refract-bench-effects: what each effect costs. An effects ladder at 2^24 rays (T only; + R;
 // + TIR handling; + Fresnel Schlick, exact, polarised; + dispersion per-ray formula, tabulated;
-// + per-ray interfaces), kernel-only on device-resident buffers, median of repeated runs; and, for
-// sample scenes that need less, the scene-derived kernel against the everything-on kernel.
-// docs/benchmark.md has a run and its command.
+// + per-ray interfaces; + a conductor among them, n and k per ray from its table; + Beer-Lambert
+// absorption over a per-ray path length), kernel-only on device-resident buffers, median of
+// repeated runs; and, for sample scenes that need less, the scene-derived kernel against the
+// everything-on kernel. docs/benchmark.md has a run and its command.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -17,7 +18,8 @@ namespace {
 
 struct Buffers {
   cl::Buffer incident, normal, transmitted, reflected, status, reflectance, rs, rp, wavelength,
-      interface_index, formula_table, lookup_table, constant_table;
+      interface_index, formula_table, lookup_table, constant_table, transmittance, path_length,
+      effect_table, ts, tp;
 };
 
 double median(std::vector<double> v) {
@@ -47,6 +49,27 @@ std::vector<float> n_bk7_formula_interface() {
     for (double b : f.b) t.push_back(float(b));
     for (double c : f.c) t.push_back(float(c));
   }
+  return t;
+}
+
+/// The effect table of kernels/effect_tables.cl for the ladder's 4 constant interfaces: the
+/// fourth has gold inside (its Johnson & Christy rows, interpolated per ray over 400-700 nm),
+/// every inside medium absorbs (alpha 0.1/mm), and the first has a quarter-wave MgF2-like layer
+/// (n = 1.38, 99.6 nm; read only by the thin-film rung).
+std::vector<float> effect_table_of_the_ladder() {
+  const materials::Material& gold = materials::from_catalogue("gold");
+  constexpr std::size_t header = 4, record = 8, interfaces = 4;
+  std::vector<float> t(header + record * interfaces, 0.0f);
+  t[0] = 400, t[1] = 700;
+  for (std::size_t i = 0; i < interfaces; ++i) t[header + record * i + 4] = 0.1f;
+  t[header + record * 3] = float(gold.nk_nm.size());
+  t[header + record * 3 + 1] = float(t.size());
+  for (const std::vector<double>* column : {&gold.nk_nm, &gold.nk_n, &gold.nk_k})
+    t.insert(t.end(), column->begin(), column->end());
+  // The layer: its thickness, then its index as a constant formula (kind 0, terms 0, a = n).
+  t[header + 6] = 1;
+  t[header + 7] = float(t.size());
+  t.insert(t.end(), {99.6f, 0.0f, 0.0f, 1.38f, 0, 0, 0, 0, 0, 0, 0, 0});
   return t;
 }
 
@@ -120,12 +143,20 @@ int main(int argc, char** argv) {
   std::vector<float> constants = {0, 0, 0, 0};
   for (int i = 0; i < 4; ++i) constants.insert(constants.end(), {1.0f, 1.4f + 0.1f * i});
   b.constant_table = in(constants);
+  std::vector<float> effect_table = effect_table_of_the_ladder(), path(n);
+  for (std::size_t k = 0; k < n; ++k) path[k] = float(10 * uniform());
+  b.effect_table = in(effect_table);
+  b.path_length = in(path);
+  b.transmittance = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
+  b.ts = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
+  b.tp = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
 
   struct Step {
     const char* name;
     bool r, status, tir, reflectance, polarised;
     FresnelModel fresnel;
     IndexSource indices;
+    bool conductor = false, absorption = false, film = false;
   };
   const Step ladder[] = {
       {"T only", false, false, false, false, false, FresnelModel::none, IndexSource::arguments},
@@ -144,6 +175,12 @@ int main(int argc, char** argv) {
        IndexSource::table},
       {"+ per-ray interfaces (4)", true, true, true, true, true, FresnelModel::exact,
        IndexSource::interfaces},
+      {"+ conductor (1 of 4, n,k per ray)", true, true, true, true, true, FresnelModel::exact,
+       IndexSource::interfaces, true},
+      {"+ absorption (transmittance)", true, true, true, true, true, FresnelModel::exact,
+       IndexSource::interfaces, true, true},
+      {"+ thin film (1 of 4 coated; T_s, T_p)", true, true, true, true, true, FresnelModel::exact,
+       IndexSource::interfaces, true, true, true},
   };
   nlohmann::json rows = nlohmann::json::array();
   // Every step's batch and effects first; then rounds in which every step runs once, so that the
@@ -180,6 +217,26 @@ int main(int argc, char** argv) {
       fx.interface_count = 4;
       bytes[i] += 4;
     }
+    if (s.conductor || s.absorption || s.film) {
+      // n, k of the conductor at each ray's wavelength (which the ray now carries).
+      fx.conductor = s.conductor;
+      fx.absorption = s.absorption;
+      fx.film = s.film;
+      fx.effect_wavelength = true;
+      fx.effect_table = b.effect_table;
+      batch.wavelength.buffer = b.wavelength;
+      bytes[i] += 4;
+    }
+    if (s.film) {
+      batch.transmittance_s.buffer = b.ts;
+      batch.transmittance_p.buffer = b.tp;
+      bytes[i] += 8;
+    }
+    if (s.absorption) {
+      batch.path_length.buffer = b.path_length;
+      batch.transmittance.buffer = b.transmittance;
+      bytes[i] += 8;
+    }
     engine.enqueue_trace(batch, fx, 1.0, 1.5, ladder_options).wait();  // warm-up and build
   }
   std::vector<std::vector<double>> times(steps);
@@ -195,12 +252,12 @@ int main(int argc, char** argv) {
       "median of %d interleaved rounds; rays per work-item %s, streaming stores %s\n",
       n, log2, repeats, rays_per_item == 0 ? "auto" : std::to_string(rays_per_item).c_str(),
       streaming.c_str());
-  std::printf("%-34s %10s %10s %10s %10s\n", "step", "ms", "Mrays/s", "GB/s", "bytes/ray");
+  std::printf("%-40s %10s %10s %10s %10s\n", "step", "ms", "Mrays/s", "GB/s", "bytes/ray");
   const double base = median(times[0]);
   for (std::size_t i = 0; i < steps; ++i) {
     double t = median(times[i]);
     double mrays = n / t / 1e6, gbs = bytes[i] * n / t / 1e9;
-    std::printf("%-34s %10.2f %10.1f %10.1f %10.0f   (x%.2f of T only)\n", ladder[i].name, t * 1e3,
+    std::printf("%-40s %10.2f %10.1f %10.1f %10.0f   (x%.2f of T only)\n", ladder[i].name, t * 1e3,
                 mrays, gbs, bytes[i], t / base);
     rows.push_back({{"kind", "effects_ladder"},
                     {"step", ladder[i].name},
@@ -235,10 +292,13 @@ int main(int argc, char** argv) {
                               sized(rs, o.reflectance_s, n),
                               sized(rp, o.reflectance_p, n),
                               sized(eta, o.eta, n),
-                              sized(cos_t, o.cos_theta_t, n)};
+                              sized(cos_t, o.cos_theta_t, n),
+                              {},
+                              {},
+                              {}};
       st.resize(o.status ? n : 0);
       res.status = st;
-      SceneRays<float> rays{in_i, in_n, {}, {}};
+      SceneRays<float> rays{in_i, in_n, {}, {}, {}};
       return time_median([&] { tracer.trace(rays, res); }, repeats);
     };
     if (sc.wavelength_nm || sc.interfaces.size() > 1) continue;  // fixed-index scenes only here

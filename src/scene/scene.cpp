@@ -171,6 +171,45 @@ class Reader {
 };
 
 mat::Material parse_material(const Reader& r, const std::string& name, const json& v,
+                             const std::string& pointer);
+
+// {"nm": [...], "n": [...], "k": [...]} (a table) or {"n": N, "k": K} (one constant n + ik).
+mat::Material parse_conductor(const Reader& r, const std::string& name, const json& v,
+                              const std::string& pointer, std::string source) {
+  const json& c = r.object(v, pointer, "a conductor's n and k");
+  r.only_keys(c, pointer, {"nm", "n", "k"});
+  const json& n = r.required(c, pointer, "n", "the real part of the index");
+  const json& k = r.required(c, pointer, "k", "the extinction coefficient");
+  std::vector<double> nm, nv, kv;
+  if (const json* w = r.optional(c, "nm")) {
+    nm = r.numbers(*w, child(pointer, "nm"), "vacuum wavelengths in nm", 2, 4096);
+    nv = r.numbers(n, child(pointer, "n"), "n at each wavelength", nm.size(), nm.size());
+    kv = r.numbers(k, child(pointer, "k"), "k at each wavelength", nm.size(), nm.size());
+  } else {
+    nm = {mat::d_line_nm};
+    nv = {r.number(n, child(pointer, "n"), "the real part of the index")};
+    kv = {r.number(k, child(pointer, "k"), "the extinction coefficient")};
+  }
+  return mat::conductor(name, nm, nv, kv, std::move(source));
+}
+
+mat::Absorption parse_absorption(const Reader& r, const json& v, const std::string& pointer) {
+  r.object(v, pointer, "per_mm or kappa");
+  r.only_keys(v, pointer, {"per_mm", "kappa"});
+  if (v.size() != 1) r.fail(pointer, "give exactly one of per_mm (1/mm) and kappa");
+  mat::Absorption a;
+  const bool per_mm = v.contains("per_mm");
+  const std::string p = child(pointer, per_mm ? "per_mm" : "kappa");
+  const double x =
+      r.number(v[per_mm ? "per_mm" : "kappa"], p,
+               per_mm ? "absorption coefficient in 1/mm" : "imaginary part of the index");
+  if (!std::isfinite(x) || !(x >= 0))
+    r.fail(p, number(x) + ": an absorption must be finite and >= 0");
+  (per_mm ? a.per_mm : a.kappa) = x;
+  return a;
+}
+
+mat::Material parse_material(const Reader& r, const std::string& name, const json& v,
                              const std::string& pointer) {
   if (v.is_number()) {
     const double n = v.get<double>();
@@ -195,13 +234,45 @@ mat::Material parse_material(const Reader& r, const std::string& name, const jso
            "cauchy, sellmeier, gas; got " +
                describe(v));
 
-  r.only_keys(v, pointer, {"cauchy", "sellmeier", "gas", "range_nm", "source"});
-  const char* models[] = {"cauchy", "sellmeier", "gas"};
+  r.only_keys(
+      v, pointer,
+      {"cauchy", "sellmeier", "gas", "index", "conductor", "range_nm", "source", "absorption"});
+  const char* models[] = {"cauchy", "sellmeier", "gas", "index", "conductor"};
   int given = 0;
   for (const char* m : models) given += v.contains(m) ? 1 : 0;
   if (given != 1)
-    r.fail(pointer, "give exactly one of the formulas cauchy, sellmeier, gas (got " +
-                        std::to_string(given) + ")");
+    r.fail(pointer,
+           "give exactly one of the formulas cauchy, sellmeier, gas, an index (a number or a "
+           "catalogue name) or a conductor (got " +
+               std::to_string(given) + ")");
+  if (v.contains("conductor") && v.contains("absorption"))
+    r.fail(child(pointer, "absorption"),
+           "a conductor has no transmitted ray to absorb; absorption is for dielectrics");
+  if ((v.contains("conductor") || v.contains("index")) && v.contains("range_nm"))
+    r.fail(child(pointer, "range_nm"),
+           "range_nm is for formulas; a conductor's range is its table's, an index's its own");
+  if (const json* a = r.optional(v, "absorption")) {
+    // The same material without it, then its absorption.
+    json plain = v;
+    plain.erase("absorption");
+    const json& inner = v.contains("index") ? v["index"] : plain;
+    mat::Material m =
+        parse_material(r, name, inner, v.contains("index") ? child(pointer, "index") : pointer);
+    m.absorption = parse_absorption(r, *a, child(pointer, "absorption"));
+    if (const json* s = r.optional(v, "source"))
+      m.source = r.string(*s, child(pointer, "source"), "a citation");
+    return m;
+  }
+  if (const json* i = r.optional(v, "index")) {
+    mat::Material m = parse_material(r, name, *i, child(pointer, "index"));
+    if (m.is_conductor())
+      r.fail(child(pointer, "index"),
+             "'index' takes a dielectric; give a conductor as "
+             "{\"conductor\": ...} or by its catalogue name");
+    if (const json* s = r.optional(v, "source"))
+      m.source = r.string(*s, child(pointer, "source"), "a citation");
+    return m;
+  }
 
   double lo = 0, hi = inf;
   if (const json* range = r.optional(v, "range_nm")) {
@@ -217,6 +288,9 @@ mat::Material parse_material(const Reader& r, const std::string& name, const jso
     source = r.string(*s, child(pointer, "source"), "a citation");
 
   try {
+    if (const json* c = r.optional(v, "conductor"))
+      return parse_conductor(r, name, *c, child(pointer, "conductor"),
+                             r.optional(v, "source") ? source : "n, k given in the scene");
     if (const json* c = r.optional(v, "cauchy")) {
       const std::string p = child(pointer, "cauchy");
       const std::vector<double> k = r.numbers(*c, p, "Cauchy [A, B] or [A, B, C], um", 2, 3);
@@ -277,7 +351,7 @@ Scene read_document(const json& doc, const Reader& r) {
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string p = child("/interfaces", i);
     const json& in = r.object(list[i], p, "an interface with name, outside and inside");
-    r.only_keys(in, p, {"name", "outside", "inside"});
+    r.only_keys(in, p, {"name", "outside", "inside", "coating"});
     Interface f;
     f.name = r.string(r.required(in, p, "name", "the interface's name"), child(p, "name"),
                       "the interface's name");
@@ -285,6 +359,22 @@ Scene read_document(const json& doc, const Reader& r) {
                          child(p, "outside"), "a material name");
     f.inside = r.string(r.required(in, p, "inside", "the material behind the surface"),
                         child(p, "inside"), "a material name");
+    if (const json* c = r.optional(in, "coating")) {
+      const std::string cp = child(p, "coating");
+      r.array(*c, cp, "layers from the outside to the inside");
+      for (std::size_t j = 0; j < c->size(); ++j) {
+        const std::string lp = child(cp, j);
+        const json& layer = r.object((*c)[j], lp, "a layer with material and thickness_nm");
+        r.only_keys(layer, lp, {"material", "thickness_nm"});
+        Layer l;
+        l.material = r.string(r.required(layer, lp, "material", "the layer's material"),
+                              child(lp, "material"), "a material name");
+        l.thickness_nm =
+            r.number(r.required(layer, lp, "thickness_nm", "the layer's thickness in nm"),
+                     child(lp, "thickness_nm"), "a thickness in nm");
+        f.coating.push_back(std::move(l));
+      }
+    }
     s.interfaces.push_back(std::move(f));
   }
 
@@ -353,7 +443,47 @@ Scene finish(Scene s) {
                  "; the catalogue has: " + mat::catalogue_names());
     }
   }
+  // Coating layers: scene or catalogue dielectrics of finite thickness >= 0.
+  for (std::size_t i = 0; i < s.interfaces.size(); ++i) {
+    const Interface& f = s.interfaces[i];
+    for (std::size_t j = 0; j < f.coating.size(); ++j) {
+      const std::string lp = child(child(child("/interfaces", i), "coating"), j);
+      const Layer& l = f.coating[j];
+      if (!std::isfinite(l.thickness_nm) || !(l.thickness_nm >= 0))
+        r.fail(child(lp, "thickness_nm"),
+               "thickness " + number(l.thickness_nm) + " nm must be finite and >= 0");
+      const mat::Material* m = nullptr;
+      if (auto it = s.materials.find(l.material); it != s.materials.end())
+        m = &it->second;
+      else if (auto u = used.find(l.material); u != used.end())
+        m = &u->second;
+      else if ((m = mat::find_in_catalogue(l.material)))
+        used.emplace(l.material, *m);
+      if (!m)
+        r.fail(child(lp, "material"), "unknown material '" + l.material +
+                                          "' (coating of interface '" + f.name +
+                                          "'); the catalogue has: " + mat::catalogue_names());
+      if (m->is_conductor() || m->absorption.any())
+        r.fail(child(lp, "material"), "coating layers are lossless dielectrics; '" + l.material +
+                                          "' is " +
+                                          (m->is_conductor() ? "a conductor" : "absorbing"));
+    }
+  }
   s.materials.merge(used);
+  // Light arrives at a metal from the dielectric N points into: a conductor is an inside.
+  for (std::size_t i = 0; i < s.interfaces.size(); ++i) {
+    const Interface& f = s.interfaces[i];
+    if (!f.coating.empty() && s.materials.at(f.inside).is_conductor())
+      r.fail(child(child("/interfaces", i), "coating"),
+             "interface '" + f.name +
+                 "': coatings on a conductor are not supported (the "
+                 "characteristic matrices here take a dielectric substrate)");
+    if (s.materials.at(f.outside).is_conductor())
+      r.fail(child(child("/interfaces", i), "outside"),
+             "material '" + f.outside + "' is a conductor (interface '" + f.name +
+                 "'): a conductor must be an interface's inside, with N pointing into the "
+                 "dielectric the light arrives from");
+  }
 
   if (s.outputs.empty())
     r.fail("/outputs", "list at least one output; one of: " + std::string(output_names_list()));
@@ -371,7 +501,9 @@ Scene finish(Scene s) {
     r.fail("/fresnel", "'none' is no Fresnel model; expected one of: exact, schlick");
   if (s.dispersion == Dispersion::none)
     r.fail("/dispersion", "'none' is no dispersion model; expected one of: formula, table");
-  if (s.fresnel == FresnelModel::schlick && (s.wants("reflectance_s") || s.wants("reflectance_p")))
+  if (s.fresnel == FresnelModel::schlick &&
+      (s.wants("reflectance_s") || s.wants("reflectance_p") || s.wants("transmittance_s") ||
+       s.wants("transmittance_p")))
     r.fail("/fresnel",
            "schlick gives only the unpolarised reflectance; reflectance_s and reflectance_p "
            "need fresnel 'exact'");
@@ -385,6 +517,16 @@ Scene finish(Scene s) {
   }
   for (std::size_t i = 0; i < s.interfaces.size(); ++i) {
     const Interface& f = s.interfaces[i];
+    for (std::size_t j = 0; j < f.coating.size(); ++j) {
+      const mat::Material& m = s.materials.at(f.coating[j].material);
+      const double lo = s.wavelength_nm ? s.wavelength_nm->first : mat::d_line_nm;
+      const double hi = s.wavelength_nm ? s.wavelength_nm->second : mat::d_line_nm;
+      try {
+        (void)mat::index_bounds(m, lo, hi);
+      } catch (const ArgumentError& e) {
+        r.fail(child(child(child(child("/interfaces", i), "coating"), j), "material"), e.what());
+      }
+    }
     for (const auto& [field, ref] : sides_of(f)) {
       const mat::Material& m = s.materials.at(*ref);
       const std::string use = "material '" + m.name + "' (" + field + " of interface '" + f.name +
@@ -615,7 +757,14 @@ Builder& Builder::material(std::string name, materials::Material m) {
 }
 
 Builder& Builder::interface(std::string name, std::string outside, std::string inside) {
-  draft_.interfaces.push_back({std::move(name), std::move(outside), std::move(inside)});
+  draft_.interfaces.push_back({std::move(name), std::move(outside), std::move(inside), {}});
+  return *this;
+}
+
+Builder& Builder::interface(std::string name, std::string outside, std::string inside,
+                            std::vector<Layer> coating) {
+  draft_.interfaces.push_back(
+      {std::move(name), std::move(outside), std::move(inside), std::move(coating)});
   return *this;
 }
 

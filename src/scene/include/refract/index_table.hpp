@@ -30,4 +30,7 @@ struct IndexTable {
 /// as materials::Material::index does.
 IndexTable index_table(const Scene& s, Dispersion dispersion, bool per_ray_interfaces);
 
+/// Appends a dispersion formula as kernels/indices.cl reads it (kind, terms, a, b[], c[]).
+void append_formula(std::vector<double>& t, const materials::DispersionFormula& f);
+
 }  // namespace refract::scene
