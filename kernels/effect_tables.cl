@@ -134,10 +134,11 @@ inline refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refract_real 
                              refract_real eta2, refract_ray_effects fx,
                              __global const refract_real* table) {
   refract_film f = {REFRACT_R(1), REFRACT_R(1), REFRACT_R(0), REFRACT_R(0)};
-  refract_real d = refract_dot3_x1(i, n);
-  int leaving = REFRACT_LEAVING(d);
-  refract_real cos_i = fabs(d);
-  if (REFRACT_METHOD_WHITTED) cos_i = REFRACT_DIV(cos_i, REFRACT_SQRT(refract_dot3_x1(i, i)));
+  // The side from the exact sign of I·N, as trace_rays.cl decides it; the cosine from the
+  // normalised geometry where the formula takes I and N of any length.
+  int leaving = refract_dot3_positive_x1(i, n);
+  refract_real cos_i = REFRACT_ANY_LENGTH ? fabs(refract_incidence_of_x1(i, n).cos1)
+                                          : fabs(refract_dot3_x1(i, n));
   cos_i = min(cos_i, REFRACT_R(1));
   refract_real n0 = leaving ? eta2 : eta1, nt = leaving ? eta1 : eta2;
   refract_real beta = n0 * n0 * ((REFRACT_R(1) - cos_i) * (REFRACT_R(1) + cos_i));

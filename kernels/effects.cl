@@ -14,13 +14,13 @@ inline void REFRACT_FN(apply_conductor)(REFRACT_FN(ray_result) * o, refract_vec3
                                         refract_real_v metal_n, refract_real_v metal_k,
                                         refract_mask_v metal) {
   refract_mask_v invalid = o->status == (refract_mask_v)(2);
-  refract_mask_v leaving = REFRACT_LEAVING(REFRACT_FN(refract_dot3)(i, n));
+  refract_mask_v leaving = REFRACT_FN(refract_dot3_positive)(i, n);  // as trace_rays.cl
   refract_mask_v from_metal = metal & leaving & ~invalid;
   refract_mask_v reflect = metal & ~leaving & ~invalid;
   refract_vec3_v zero =
       REFRACT_FN(refract_make_vec3)((refract_real_v)(0), (refract_real_v)(0), (refract_real_v)(0));
-  refract_vec3_v r = REFRACT_METHOD_WHITTED ? REFRACT_FN(refract_reflect_any_length)(i, n)
-                                            : REFRACT_FN(refract_reflect)(i, n);
+  refract_vec3_v r = REFRACT_ANY_LENGTH ? REFRACT_FN(refract_reflect_any_length)(i, n)
+                                        : REFRACT_FN(refract_reflect)(i, n);
   refract_vec3_v t = REFRACT_TIR_POLICY == REFRACT_TIR_REFLECT ? r : zero;
   o->transmitted = REFRACT_FN(refract_select3)(o->transmitted, t, reflect);
   o->transmitted = REFRACT_FN(refract_select3)(o->transmitted, zero, from_metal);
@@ -33,9 +33,9 @@ inline void REFRACT_FN(apply_conductor)(REFRACT_FN(ray_result) * o, refract_vec3
   o->eta = from_metal ? REFRACT_R(0) : o->eta;
   if (REFRACT_WRITES(REFLECTANCE) || REFRACT_WRITES(REFLECTANCE_S) ||
       REFRACT_WRITES(REFLECTANCE_P)) {
-    refract_real_v cos_i = -REFRACT_FN(refract_dot3)(i, n);
-    if (REFRACT_METHOD_WHITTED)
-      cos_i = REFRACT_DIV(cos_i, REFRACT_SQRT(REFRACT_FN(refract_dot3)(i, i)));
+    // From the normalised geometry where the formula takes I and N of any length.
+    refract_real_v cos_i = REFRACT_ANY_LENGTH ? REFRACT_FN(refract_incidence_of)(i, n).cos1
+                                              : -REFRACT_FN(refract_dot3)(i, n);
     cos_i = clamp(cos_i, REFRACT_R(0), REFRACT_R(1));
     refract_real_v rs, rp;
     REFRACT_FN(refract_fresnel_conductor)(cos_i, eta1, metal_n, metal_k, &rs, &rp);
@@ -55,7 +55,7 @@ inline void REFRACT_FN(apply_absorption)(REFRACT_FN(ray_result) * o, refract_vec
                                          refract_vec3_v n, refract_real_v alpha_outside,
                                          refract_real_v alpha_inside,
                                          refract_real_v path_length) {
-  refract_mask_v leaving = REFRACT_LEAVING(REFRACT_FN(refract_dot3)(i, n));
+  refract_mask_v leaving = REFRACT_FN(refract_dot3_positive)(i, n);  // as trace_rays.cl
   refract_real_v alpha = leaving ? alpha_outside : alpha_inside;
   refract_real_v tau = exp(-alpha * path_length);
   o->transmittance = o->status == (refract_mask_v)(0) ? tau : REFRACT_R(0);
