@@ -65,6 +65,16 @@ if(REFRACT_SANITIZE STREQUAL "off")
   refract_add_intel_test(Accuracy validation "Properties.*:*StableForms.*:*TextbookForms.*")
 endif()
 
+# Every layout x rays per work-item x output set on small ragged batches at offsets inside
+# Oclgrind (tests/oclgrind/run_oclgrind.sh DRIVER, by hand): NOT a ctest yet. Under Oclgrind the
+# first traces of the process read their first buffer out of bounds and leave outputs unwritten,
+# whichever layout comes first, which is not explained yet (docs/robustness.md, "Kernels under
+# Oclgrind"); a test that fails for that reason would only block CI. Not in sanitizer builds.
+if(REFRACT_SANITIZE STREQUAL "off")
+  add_executable(refract_oclgrind_driver oclgrind/oclgrind_driver.cpp)
+  target_link_libraries(refract_oclgrind_driver PRIVATE refract)
+endif()
+
 # The installed package, used by an out-of-tree project (examples/consumer), static and shared:
 # the test builds a second copy of the library, of the other kind (tests/package_consumer.cmake).
 if(BUILD_SHARED_LIBS)
