@@ -64,7 +64,11 @@ struct Engine::Impl {
       }
       if (index >= kMaxArgs) throw Error("PooledKernel: argument index beyond kMaxArgs");
       const std::uint64_t bit = std::uint64_t{1} << index;
-      if ((known & bit) != 0 && value[index] == bits) return;
+      // Buffers are set every launch: an equal cl_mem handle need not be the same buffer (a
+      // released one's handle is reused by the next clCreateBuffer), and a driver that resolves
+      // the buffer when the argument is set (Oclgrind; GPU drivers taking its device address)
+      // would keep the freed one: Oclgrind read out of bounds and left outputs unwritten.
+      if (!std::is_same_v<T, cl::Buffer> && (known & bit) != 0 && value[index] == bits) return;
       known &= ~bit;  // unknown if setArg throws
       kernel.setArg(index, v);
       value[index] = bits;

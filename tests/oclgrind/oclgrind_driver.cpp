@@ -42,10 +42,11 @@ struct Case {
 // an undefined lane (it compares the element with llvm::Value::UndefValueVal, an LLVM value-kind
 // number that is 11 in LLVM 14, instead of the mask's undefined marker -1): the lane's shadow is
 // poisoned although the lane is defined, and the report follows it to a store or a branch. The
-// 16-float transposes of kernels/layouts/vector_io.cl (packed float, 16 rays per work-item) take
-// lane 11 of a 16-float vector with a constant mask. docs/robustness.md, "Kernels under Oclgrind".
+// in-register transposes of 8 and 16 rays (kernels/layouts/vector_io.cl for packed and half,
+// xyzw.cl's stores) take element 11 of a two-vector concatenation with a constant mask.
+// docs/robustness.md, "Kernels under Oclgrind".
 bool uninitialised_check_is_wrong_for(const Case& c) {
-  return c.layout == Layout::packed && !stores_double(c.precision) && c.rays_per_item == 16;
+  return c.layout != Layout::planar && c.layout != Layout::oct32 && c.rays_per_item >= 8;
 }
 
 const Output kDefaultOutputs[] = {Output::transmitted, Output::reflected, Output::status};
