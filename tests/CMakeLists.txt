@@ -66,10 +66,9 @@ if(REFRACT_SANITIZE STREQUAL "off")
 endif()
 
 # Every layout x rays per work-item x output set on small ragged batches at offsets inside
-# Oclgrind (tests/oclgrind/run_oclgrind.sh DRIVER, by hand): NOT a ctest yet. Under Oclgrind the
-# first traces of the process read their first buffer out of bounds and leave outputs unwritten,
-# whichever layout comes first, which is not explained yet (docs/robustness.md, "Kernels under
-# Oclgrind"); a test that fails for that reason would only block CI. Not in sanitizer builds.
+# Oclgrind (tests/oclgrind/run_oclgrind.sh DRIVER, by hand): NOT a ctest yet. Its uninitialised-
+# value run still reports planar float at 1 lane, not explained yet (docs/robustness.md, "Kernels
+# under Oclgrind"); a test that fails for that reason would only block CI. Not in sanitizer builds.
 if(REFRACT_SANITIZE STREQUAL "off")
   add_executable(refract_oclgrind_driver oclgrind/oclgrind_driver.cpp)
   target_link_libraries(refract_oclgrind_driver PRIVATE refract)

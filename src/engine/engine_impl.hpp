@@ -40,9 +40,10 @@ struct Engine::Impl {
   cl::Device device;
   cl::CommandQueue queue;
 
-  /// A kernel object with the argument values last set on it: a launch sets only the arguments
-  /// that changed (clSetKernelArg is most of the library's per-call cost on PoCL). Arguments
-  /// keep their values between launches (OpenCL 1.2, 5.9.2), so skipping an equal one is exact.
+  /// A kernel object with the argument values last set on it: a launch sets only the scalar
+  /// arguments that changed (clSetKernelArg is most of the library's per-call cost on PoCL).
+  /// Arguments keep their values between launches (OpenCL 1.2, 5.9.2), so skipping an equal
+  /// scalar is exact; buffers are always set (below).
   struct PooledKernel {
     // Two per input and output of the table (buffer, offset) and 8 more: outputs.h can grow.
     static constexpr cl_uint kMaxArgs = 64;

@@ -1,5 +1,5 @@
-// NOT FINISHED, not in CI: under Oclgrind the first traces of a process read their first buffer
-// out of bounds and leave outputs unwritten (docs/robustness.md, "Kernels under Oclgrind").
+// Not in CI yet: the uninitialised-value run reports planar float at 1 lane, not explained yet
+// (docs/robustness.md, "Kernels under Oclgrind").
 //
 // refract's batch kernels under Oclgrind (tests/oclgrind/run_oclgrind.sh runs this program inside
 // `oclgrind`, which then is the only OpenCL platform the process sees): every layout x rays per
