@@ -66,12 +66,19 @@ if(REFRACT_SANITIZE STREQUAL "off")
 endif()
 
 # Every layout x rays per work-item x output set on small ragged batches at offsets inside
-# Oclgrind (tests/oclgrind/run_oclgrind.sh DRIVER, by hand): NOT a ctest yet. Its uninitialised-
-# value run still reports planar float at 1 lane, not explained yet (docs/robustness.md, "Kernels
-# under Oclgrind"); a test that fails for that reason would only block CI. Not in sanitizer builds.
+# Oclgrind (label oclgrind, ~20 s): fails on any out-of-bounds access, uninitialised value or data
+# race it reports, or on the driver's own checks (tests/oclgrind/run_oclgrind.sh); skipped where
+# oclgrind is not installed. The oclgrind wrapper makes Oclgrind the process's only platform;
+# refract's default platform is unchanged. Not in sanitizer builds (the interpreter is not
+# instrumented).
 if(REFRACT_SANITIZE STREQUAL "off")
   add_executable(refract_oclgrind_driver oclgrind/oclgrind_driver.cpp)
   target_link_libraries(refract_oclgrind_driver PRIVATE refract)
+  add_test(NAME Oclgrind.Kernels COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/oclgrind/run_oclgrind.sh
+                                         $<TARGET_FILE:refract_oclgrind_driver>)
+  set_tests_properties(Oclgrind.Kernels PROPERTIES
+    ENVIRONMENT "REFRACT_CACHE_DIR=${PROJECT_BINARY_DIR}/refract-cache" LABELS oclgrind
+    SKIP_RETURN_CODE 77 TIMEOUT 600 COST 50)
 endif()
 
 # The installed package, used by an out-of-tree project (examples/consumer), static and shared:

@@ -1,6 +1,3 @@
-// Not in CI yet: the uninitialised-value run reports planar float at 1 lane, not explained yet
-// (docs/robustness.md, "Kernels under Oclgrind").
-//
 // refract's batch kernels under Oclgrind (tests/oclgrind/run_oclgrind.sh runs this program inside
 // `oclgrind`, which then is the only OpenCL platform the process sees): every layout x rays per
 // work-item x output set on small batches with ragged tails, at offsets into their buffers.
@@ -46,7 +43,11 @@ struct Case {
 // xyzw.cl's stores) take element 11 of a two-vector concatenation with a constant mask.
 // docs/robustness.md, "Kernels under Oclgrind".
 bool uninitialised_check_is_wrong_for(const Case& c) {
-  return c.layout != Layout::planar && c.layout != Layout::oct32 && c.rays_per_item >= 8;
+  // Oclgrind 21.10 also leaves bytes that clEnqueueWriteBuffer writes at a nonzero offset marked
+  // uninitialised (tests/oclgrind/write_offset_repro.cpp): the engine copies a planar batch in
+  // one write per plane (Oclgrind has no host-unified memory), so planar's y and z read as such.
+  if (c.layout == Layout::planar) return true;
+  return c.layout != Layout::oct32 && c.rays_per_item >= 8;
 }
 
 const Output kDefaultOutputs[] = {Output::transmitted, Output::reflected, Output::status};
@@ -234,12 +235,19 @@ int main(int argc, char** argv) {
     std::size_t ran = 0;
     std::vector<Traced> one_ray;  // the 1-lane results of the current layout/precision/outputs
     for (const Case& c : cases) {
-      bool unchecked = uninitialised_check_is_wrong_for(c);
-      bool wanted = select == "all" || (select == "unchecked") == unchecked;
-      // The 1-lane results are the reference of the wider ones: traced whenever a wider case of
-      // the group is wanted.
-      if (c.rays_per_item == 1) one_ray.clear();
-      if (!wanted && c.rays_per_item != 1) continue;
+      auto wanted_case = [&](const Case& w) {
+        return select == "all" || (select == "unchecked") == uninitialised_check_is_wrong_for(w);
+      };
+      bool wanted = wanted_case(c);
+      // The 1-lane results are the reference of the wider ones: traced whenever a case of the
+      // group is wanted.
+      bool needed = wanted;
+      if (c.rays_per_item == 1) {
+        one_ray.clear();
+        for (int lanes : {4, 8, 16})
+          needed |= wanted_case({c.layout, c.precision, lanes, c.all_outputs});
+      }
+      if (!needed) continue;
       std::size_t s = 0;
       for (auto [n, offset] : sizes) {
         // Oclgrind's reports follow on stderr: each names its case.

@@ -2,8 +2,8 @@
 # Runs tests/oclgrind/oclgrind_driver.cpp (every layout x rays per work-item x output set on small
 # ragged batches at offsets) inside Oclgrind, and fails on any error Oclgrind reports (out-of-bounds
 # access, uninitialised value, data race, API error) or on the driver's own checks.
-# Usage: run_oclgrind.sh build/tests/refract_oclgrind_driver (by hand: not a ctest yet, see
-# docs/robustness.md "Kernels under Oclgrind"). Exit 77 when oclgrind is not installed.
+# Usage: run_oclgrind.sh DRIVER (ctest Oclgrind.Kernels, tests/CMakeLists.txt; docs/robustness.md
+# "Kernels under Oclgrind"). Exit 77 (ctest: skipped) when oclgrind is not installed.
 set -uo pipefail
 driver=$1
 if ! command -v oclgrind >/dev/null; then
