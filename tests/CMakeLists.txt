@@ -65,6 +65,22 @@ if(REFRACT_SANITIZE STREQUAL "off")
   refract_add_intel_test(Accuracy validation "Properties.*:*StableForms.*:*TextbookForms.*")
 endif()
 
+# Every layout x rays per work-item x output set on small ragged batches at offsets inside
+# Oclgrind (label oclgrind, ~20 s): fails on any out-of-bounds access, uninitialised value or data
+# race it reports, or on the driver's own checks (tests/oclgrind/run_oclgrind.sh); skipped where
+# oclgrind is not installed. The oclgrind wrapper makes Oclgrind the process's only platform;
+# refract's default platform is unchanged. Not in sanitizer builds (the interpreter is not
+# instrumented).
+if(REFRACT_SANITIZE STREQUAL "off")
+  add_executable(refract_oclgrind_driver oclgrind/oclgrind_driver.cpp)
+  target_link_libraries(refract_oclgrind_driver PRIVATE refract)
+  add_test(NAME Oclgrind.Kernels COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/oclgrind/run_oclgrind.sh
+                                         $<TARGET_FILE:refract_oclgrind_driver>)
+  set_tests_properties(Oclgrind.Kernels PROPERTIES
+    ENVIRONMENT "REFRACT_CACHE_DIR=${PROJECT_BINARY_DIR}/refract-cache" LABELS oclgrind
+    SKIP_RETURN_CODE 77 TIMEOUT 600 COST 50)
+endif()
+
 # The installed package, used by an out-of-tree project (examples/consumer), static and shared:
 # the test builds a second copy of the library, of the other kind (tests/package_consumer.cmake).
 if(BUILD_SHARED_LIBS)

@@ -40,9 +40,10 @@ struct Engine::Impl {
   cl::Device device;
   cl::CommandQueue queue;
 
-  /// A kernel object with the argument values last set on it: a launch sets only the arguments
-  /// that changed (clSetKernelArg is most of the library's per-call cost on PoCL). Arguments
-  /// keep their values between launches (OpenCL 1.2, 5.9.2), so skipping an equal one is exact.
+  /// A kernel object with the argument values last set on it: a launch sets only the scalar
+  /// arguments that changed (clSetKernelArg is most of the library's per-call cost on PoCL).
+  /// Arguments keep their values between launches (OpenCL 1.2, 5.9.2), so skipping an equal
+  /// scalar is exact; buffers are always set (below).
   struct PooledKernel {
     // Two per input and output of the table (buffer, offset) and 8 more: outputs.h can grow.
     static constexpr cl_uint kMaxArgs = 64;
@@ -64,7 +65,11 @@ struct Engine::Impl {
       }
       if (index >= kMaxArgs) throw Error("PooledKernel: argument index beyond kMaxArgs");
       const std::uint64_t bit = std::uint64_t{1} << index;
-      if ((known & bit) != 0 && value[index] == bits) return;
+      // Buffers are set every launch: an equal cl_mem handle need not be the same buffer (a
+      // released one's handle is reused by the next clCreateBuffer), and a driver that resolves
+      // the buffer when the argument is set (Oclgrind; GPU drivers taking its device address)
+      // would keep the freed one: Oclgrind read out of bounds and left outputs unwritten.
+      if (!std::is_same_v<T, cl::Buffer> && (known & bit) != 0 && value[index] == bits) return;
       known &= ~bit;  // unknown if setArg throws
       kernel.setArg(index, v);
       value[index] = bits;
