@@ -15,6 +15,9 @@ fi
 # external function". At -O0 the kernel's memory accesses are the source's, which is what a
 # memory checker should see anyway.
 export OCLGRIND_BUILD_OPTIONS=-cl-opt-disable
+# The oclgrind wrapper shows its process one platform, its own: a platform or device chosen for
+# the rest of the tests (scripts/opencl_env.sh sets REFRACT_PLATFORM=pocl) would match nothing.
+unset REFRACT_PLATFORM REFRACT_DEVICE REFRACT_DEVICE_TYPE
 log=$(mktemp -d "${TMPDIR:-/tmp}/refract-oclgrind.XXXXXX")
 trap 'rm -rf "$log"' EXIT
 status=0
