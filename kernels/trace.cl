@@ -39,6 +39,9 @@
 //   REFRACT_CONDUCTOR, REFRACT_ABSORPTION, REFRACT_FILM, REFRACT_EFFECT_WAVELENGTH  the interfaces' own
 //                          effects (effect_tables.cl, effects.cl: in the program only where one
 //                          of the first two is set)
+//   REFRACT_POLARISATION   the Stokes vectors of R and T (polarisation.cl, in the program only
+//                          where it is set; here under #if, so a program without it has none of
+//                          its code)
 //   REFRACT_FAST, REFRACT_COMPUTE_DOUBLE, REFRACT_STORAGE_DOUBLE  the precision tier
 //                          (refract_types.h)
 // Argument stream_outputs (set per launch, TraceOptions::streaming): 8- and 16-ray work-items
@@ -89,6 +92,13 @@ inline void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_real* inter
       load_rays_x1(incident, k, plane_stride), load_rays_x1(normal, k, plane_stride), e1, e2, bad,
       REFRACT_SHARED_INDICES, REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta1, eta2),
       REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta2, eta1));
+#endif
+#if REFRACT_POLARISATION
+  // The Stokes vectors of R and T (polarisation.cl): only in a program that has them.
+  apply_polarisation_x1(&o, load_rays_x1(incident, k, plane_stride),
+                        load_rays_x1(normal, k, plane_stride), e1, e2,
+                        (refract_real)stokes_s0[k], (refract_real)stokes_s1[k],
+                        (refract_real)stokes_s2[k], (refract_real)stokes_s3[k]);
 #endif
   store_outputs_x1(REFRACT_OUTPUT_ARGS k, plane_stride, o, REFRACT_STORE_UNALIGNED);
 }
@@ -196,6 +206,21 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
           REFRACT_FN(load_rays)(normal, first, plane_stride), e1, e2, bad, REFRACT_SHARED_INDICES,
           REFRACT_METHOD(_index_terms)((refract_real_v)(eta1), (refract_real_v)(eta2)),
           REFRACT_METHOD(_index_terms)((refract_real_v)(eta2), (refract_real_v)(eta1)));
+#endif
+#if REFRACT_POLARISATION
+      // The incident Stokes vectors, gathered ray by ray like the effects.
+      refract_real st0[REFRACT_RAYS_PER_ITEM], st1[REFRACT_RAYS_PER_ITEM],
+          st2[REFRACT_RAYS_PER_ITEM], st3[REFRACT_RAYS_PER_ITEM];
+      for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j) {
+        st0[j] = (refract_real)stokes_s0[first + j];
+        st1[j] = (refract_real)stokes_s1[first + j];
+        st2[j] = (refract_real)stokes_s2[first + j];
+        st3[j] = (refract_real)stokes_s3[first + j];
+      }
+      REFRACT_FN(apply_polarisation)(&o, REFRACT_FN(load_rays)(incident, first, plane_stride),
+                                     REFRACT_FN(load_rays)(normal, first, plane_stride), e1, e2,
+                                     refract_vload_v(0, st0), refract_vload_v(0, st1),
+                                     refract_vload_v(0, st2), refract_vload_v(0, st3));
 #endif
       REFRACT_FN(store_outputs)(REFRACT_OUTPUT_ARGS first, plane_stride, o, store_kind);
     } else {

@@ -53,6 +53,9 @@ struct Effects {
   /// Thin-film coatings change an output listed (a reflectance), or transmittance_s/_p are
   /// listed: the characteristic-matrix R and T of each coated interface.
   bool film = false;
+  /// Some stokes_* output is listed: the Stokes vectors of R and T from each ray's incident
+  /// Stokes vector (stokes_s0..s3), by the Mueller matrices of the bare dielectric interface.
+  bool polarisation = false;
 
   /// Whether the rays carry a wavelength the kernel reads (dispersion, or the effects above).
   bool needs_wavelength() const { return dispersion != Dispersion::none || effect_wavelength; }
@@ -69,7 +72,7 @@ struct REFRACT_SCENE_API Explained {
   Effects effects;
   /// One entry per effect: each output of the table ("transmitted", ..., "cos_theta_t"), then
   /// "tir_handling", "tir_policy", "fresnel", "dispersion", "per_ray_interfaces", "conductor",
-  /// "absorption", "film", "effect_wavelength": why it is on or off.
+  /// "absorption", "film", "effect_wavelength", "polarisation": why it is on or off.
   std::vector<std::pair<std::string, std::string>> reasons;
 
   /// The reason given for `effect`; throws refract::Error for a name not in reasons.

@@ -100,6 +100,9 @@ struct REFRACT_ENGINE_API KernelConfig {
   /// Thin-film coatings: the characteristic-matrix reflectance and transmittance (s, p) of
   /// coated interfaces, and transmittance_s/_p.
   bool film = false;
+  /// Polarisation: the Stokes vectors of R and T (the stokes_reflected_*/stokes_transmitted_*
+  /// outputs) from each ray's stokes_s0..s3 (kernels/polarisation.cl).
+  bool polarisation = false;
   bool operator==(const KernelConfig&) const = default;
   /// The OpenCL build options that select this configuration.
   std::string build_options() const;
@@ -220,6 +223,9 @@ struct EffectInputs {
   /// Thin-film coatings on some interfaces (their layers in the effect table), and the
   /// transmittance_s/_p outputs.
   bool film = false;
+  /// Polarisation: the Stokes vectors of R and T from the batch's stokes_s0..s3 (the
+  /// stokes_reflected_* and stokes_transmitted_* outputs; bare dielectric interfaces).
+  bool polarisation = false;
   /// The effect table (kernels/effect_tables.cl), in the tier's arithmetic type, with one
   /// entry per interface (interface_count, or 1): needed with conductor or absorption.
   cl::Buffer effect_table;

@@ -13,6 +13,14 @@
  *                   uchar per ray
  *   DEFAULT  1 where a plain trace writes it (T, R and the status), else 0
  * REFRACT_INPUTS(X) does the same for the per-ray inputs (KIND INDEX: one int32 per ray).
+ *
+ * Stokes frame (kernels/polarisation.cl, REFRACT_POLARISATION): a ray of unit direction d has the
+ * reference axes x = the first tangent of Duff et al.'s orthonormal basis of d (as Mitsuba 3's
+ * stokes_basis) and y = d x x; S0 = |Ex|^2 + |Ey|^2, S1 = |Ex|^2 - |Ey|^2, S2 = 2 Re(Ex* Ey),
+ * S3 = 2 Im(Ex* Ey), phasors exp(i(k.r - wt)). At the interface the Stokes vector is rotated
+ * into the s/p frame (x = s = normalize(N x d), y = d x s), multiplied by the Mueller matrix of
+ * the exact Fresnel amplitudes, and rotated into the outgoing ray's own frame. At normal
+ * incidence (N x d = 0) s is the incident ray's x.
  */
 #ifndef REFRACT_OUTPUTS_H
 #define REFRACT_OUTPUTS_H
@@ -34,14 +42,28 @@
                                                 medium T enters; 0 without T or invalid */     \
   X(transmittance_s, TRANSMITTANCE_S, SCALAR, 0) /* power fraction through the interface and  \
                                                     its coating, s: 1 - R_s if bare; 0 no T */ \
-  X(transmittance_p, TRANSMITTANCE_P, SCALAR, 0) /* the same for p */
+  X(transmittance_p, TRANSMITTANCE_P, SCALAR, 0) /* the same for p */                     \
+  /* Stokes vector (S0..S3) of R and of T, in each ray's own reference frame (below); power \
+     per unit interface area, so S0 is R_unpolarised*S0_in resp. T*S0_in; 0 without it */ \
+  X(stokes_reflected_s0, STOKES_REFLECTED_S0, SCALAR, 0)                                     \
+  X(stokes_reflected_s1, STOKES_REFLECTED_S1, SCALAR, 0)                                     \
+  X(stokes_reflected_s2, STOKES_REFLECTED_S2, SCALAR, 0)                                     \
+  X(stokes_reflected_s3, STOKES_REFLECTED_S3, SCALAR, 0)                                     \
+  X(stokes_transmitted_s0, STOKES_TRANSMITTED_S0, SCALAR, 0)                                 \
+  X(stokes_transmitted_s1, STOKES_TRANSMITTED_S1, SCALAR, 0)                                 \
+  X(stokes_transmitted_s2, STOKES_TRANSMITTED_S2, SCALAR, 0)                                 \
+  X(stokes_transmitted_s3, STOKES_TRANSMITTED_S3, SCALAR, 0)
 
 #define REFRACT_INPUTS(X)                                                          \
   X(incident, INCIDENT, VECTOR, 1)           /* I, towards the surface */          \
   X(normal, NORMAL, VECTOR, 1)               /* N, into medium 1 */                \
   X(wavelength, WAVELENGTH, SCALAR, 0)       /* vacuum wavelength in nm */         \
   X(interface_index, INTERFACE_INDEX, INDEX, 0) /* index into the interface table */ \
-  X(path_length, PATH_LENGTH, SCALAR, 0)     /* mm T travels in its medium (transmittance) */
+  X(path_length, PATH_LENGTH, SCALAR, 0)     /* mm T travels in its medium (transmittance) */ \
+  X(stokes_s0, STOKES_S0, SCALAR, 0)         /* incident Stokes vector (polarisation) */      \
+  X(stokes_s1, STOKES_S1, SCALAR, 0)                                                          \
+  X(stokes_s2, STOKES_S2, SCALAR, 0)                                                          \
+  X(stokes_s3, STOKES_S3, SCALAR, 0)
 
 /* Bit numbers in REFRACT_OUTPUT_MASK (a build option: the outputs a kernel writes). */
 #define REFRACT_OUTPUT_BIT_ENUMERATOR(name, NAME, KIND, DEFAULT) REFRACT_OUTPUT_BIT_##NAME,

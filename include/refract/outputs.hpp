@@ -127,6 +127,12 @@ struct REFRACT_ENGINE_API Outputs {
   bool has(Output o) const { return mask() >> static_cast<unsigned>(o) & 1u; }
   Outputs& set(Output o, bool on = true);
   bool any() const { return mask() != 0; }
+  /// Some Stokes vector (stokes_reflected_* or stokes_transmitted_*): polarisation computes them.
+  bool any_stokes() const {
+    return stokes_reflected_s0 || stokes_reflected_s1 || stokes_reflected_s2 ||
+           stokes_reflected_s3 || stokes_transmitted_s0 || stokes_transmitted_s1 ||
+           stokes_transmitted_s2 || stokes_transmitted_s3;
+  }
   std::size_t count() const;
   /// Bit o set for each output o written (REFRACT_OUTPUT_MASK of the kernels).
   std::uint32_t mask() const;

@@ -33,6 +33,9 @@ struct SceneRays {
   /// mm the transmitted ray travels in the medium it enters, one per ray: required where the
   /// scene asks for transmittance (Beer-Lambert absorption).
   std::span<const Real> path_length_mm;
+  /// The incident Stokes vector (S0..S3 in the ray's own frame, <refract/outputs.h>), one of
+  /// each per ray: required where the scene asks for a stokes_* output.
+  std::span<const Real> stokes_s0 = {}, stokes_s1 = {}, stokes_s2 = {}, stokes_s3 = {};
 };
 
 namespace detail {
@@ -45,7 +48,7 @@ using host_span = std::span<std::conditional_t<Kind == ElementKind::byte, std::u
 /// non-empty.
 template <class Real>
 struct SceneResults {
-#define REFRACT_MEMBER(name, NAME, KIND, DEFAULT) detail::host_span<detail::KIND, Real> name;
+#define REFRACT_MEMBER(name, NAME, KIND, DEFAULT) detail::host_span<detail::KIND, Real> name = {};
   REFRACT_OUTPUTS(REFRACT_MEMBER)
 #undef REFRACT_MEMBER
 };

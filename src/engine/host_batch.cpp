@@ -141,6 +141,7 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
     present.wavelength = fx.indices == IndexSource::formula || fx.indices == IndexSource::table ||
                          fx.effect_wavelength;
     present.path_length = fx.absorption;
+    present.stokes_s0 = present.stokes_s1 = present.stokes_s2 = present.stokes_s3 = fx.polarisation;
   }
   (void)config_for(options, layout, n > 0 ? outs : Outputs{}, fx, present);
   if (n == 0) return;

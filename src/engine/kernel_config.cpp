@@ -44,6 +44,11 @@ void KernelConfig::check() const {
     throw ArgumentError("KernelConfig: the transmittance output needs absorption");
   if ((outputs.transmittance_s || outputs.transmittance_p) && !film)
     throw ArgumentError("KernelConfig: transmittance_s and transmittance_p need film");
+  if (outputs.any_stokes() != polarisation)
+    throw ArgumentError(polarisation
+                            ? "KernelConfig::polarisation computes the stokes_reflected_* and "
+                              "stokes_transmitted_* outputs: give at least one"
+                            : "KernelConfig: the stokes_* outputs need polarisation");
   if (effect_wavelength && !conductor && !absorption && !film)
     throw ArgumentError(
         "KernelConfig::effect_wavelength reads the effect table, which only conductor and "
@@ -69,6 +74,7 @@ std::uint64_t KernelConfig::key() const {
   put(absorption ? 1 : 0, 1);
   put(effect_wavelength ? 1 : 0, 1);
   put(film ? 1 : 0, 1);
+  put(polarisation ? 1 : 0, 1);
   return k;
 }
 
@@ -98,6 +104,7 @@ std::string KernelConfig::build_options() const {
   o += flag("ABSORPTION", absorption);
   o += flag("EFFECT_WAVELENGTH", effect_wavelength);
   o += flag("FILM", film);
+  o += flag("POLARISATION", polarisation);
   switch (precision) {
     case Precision::float_fast:
       // What -cl-fast-relaxed-math means by the specification, spelled out: Intel's CPU runtime

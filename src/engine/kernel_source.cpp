@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <span>
 #include <sstream>
 #include <utility>
 
@@ -37,7 +38,7 @@ std::string with_line_marker(std::string_view name) {
 
 /// One lane set: the device functions for `lanes` rays per value, then `more` (files of the batch
 /// program that are written per lane set too).
-std::string lane_set(int lanes, std::initializer_list<std::string_view> more = {}) {
+std::string lane_set(int lanes, std::span<const std::string_view> more = {}) {
   std::string s = "#undef REFRACT_LANES\n#define REFRACT_LANES " + std::to_string(lanes) + "\n";
   for (std::string_view f : kDeviceLaneFiles) s += with_line_marker(f);
   for (std::string_view f : more) s += with_line_marker(f);
@@ -110,13 +111,12 @@ std::string batch_program_source(const KernelConfig& config) {
   // Lane set 1 always (one-ray builds and the tail of the others), then the work-item's width.
   // The interfaces' own effects (a conductor, absorption) only where the build has them.
   const bool effects = config.conductor || config.absorption || config.film;
-  const std::initializer_list<std::string_view> plain = {"trace_rays.cl", layout_file,
-                                                         "outputs.cl"},
-                                                with_effects = {"trace_rays.cl", layout_file,
-                                                                "outputs.cl", "effects.cl"};
-  s += lane_set(1, effects ? with_effects : plain);
-  if (config.rays_per_item != 1)
-    s += lane_set(config.rays_per_item, effects ? with_effects : plain);
+  // Polarisation (the Stokes vectors of R and T) likewise only where it is asked for.
+  std::vector<std::string_view> files = {"trace_rays.cl", layout_file, "outputs.cl"};
+  if (effects) files.push_back("effects.cl");
+  if (config.polarisation) files.push_back("polarisation.cl");
+  s += lane_set(1, files);
+  if (config.rays_per_item != 1) s += lane_set(config.rays_per_item, files);
   s += with_line_marker("indices.cl");
   if (effects) s += with_line_marker("effect_tables.cl");
   s += with_line_marker("trace.cl");

@@ -106,6 +106,7 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   c.absorption = fx.absorption;
   c.effect_wavelength = fx.effect_wavelength;
   c.film = fx.film;
+  c.polarisation = fx.polarisation;
   if ((fx.conductor || fx.absorption || fx.film) && fx.effect_table() == nullptr)
     throw ArgumentError(
         "conductor, absorption and film need the effect table (EffectInputs::effect_table)");
@@ -128,6 +129,20 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
                                       : "the batch has a path_length but absorption is off");
   if (fx.absorption && !outputs.transmittance)
     throw ArgumentError("EffectInputs::absorption computes the transmittance output: give it");
+  const bool stokes_in =
+      present.stokes_s0 && present.stokes_s1 && present.stokes_s2 && present.stokes_s3;
+  if (fx.polarisation !=
+          (present.stokes_s0 || present.stokes_s1 || present.stokes_s2 || present.stokes_s3) ||
+      (fx.polarisation && !stokes_in))
+    throw ArgumentError(fx.polarisation
+                            ? "polarisation needs the batch's stokes_s0, stokes_s1, stokes_s2 "
+                              "and stokes_s3 (one each per ray)"
+                            : "the batch has a Stokes vector but polarisation is off");
+  if (fx.polarisation != outputs.any_stokes())
+    throw ArgumentError(fx.polarisation
+                            ? "EffectInputs::polarisation computes the stokes_reflected_*/"
+                              "stokes_transmitted_* outputs: give at least one"
+                            : "the stokes_* outputs need EffectInputs::polarisation");
   if (fx.tir_policy == TirPolicy::flag)
     throw ArgumentError(
         "EffectInputs::tir_policy is flag, a scene's policy: a kernel takes TirPolicy::zero "

@@ -43,6 +43,7 @@ std::uint64_t launch_bytes(const KernelConfig& c, std::size_t count) {
       c.indices == IndexSource::formula || c.indices == IndexSource::table || c.effect_wavelength;
   present.interface_index = c.per_ray_interface;
   present.path_length = c.absorption;
+  present.stokes_s0 = present.stokes_s1 = present.stokes_s2 = present.stokes_s3 = c.polarisation;
   return static_cast<std::uint64_t>(bytes_per_ray(c.layout, c.precision, present, c.outputs)) *
          count;
 }

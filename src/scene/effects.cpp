@@ -318,6 +318,13 @@ Explained analyse(const Scene& s) {
   say("absorption", absorption_why);
   say("film", film_why);
   say("effect_wavelength", effect_wavelength_why);
+  e.polarisation = e.outputs.any_stokes();
+  say("polarisation",
+      e.polarisation
+          ? "a stokes_* output is asked for: each ray's Stokes vector (stokes_s0..s3) is rotated "
+            "into the s/p frame, multiplied by the Mueller matrices of the exact Fresnel "
+            "amplitudes (their phases under TIR) and rotated into R's and T's own frames"
+          : "no stokes_reflected_*/stokes_transmitted_* in outputs");
   return x;
 }
 
@@ -333,6 +340,7 @@ std::string value_of(const Effects& e, std::string_view name) {
   if (name == "absorption") return on(e.absorption);
   if (name == "film") return on(e.film);
   if (name == "effect_wavelength") return on(e.effect_wavelength);
+  if (name == "polarisation") return on(e.polarisation);
   throw Error("no effect named '" + std::string(name) + "'");
 }
 

@@ -37,6 +37,10 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
     // transmittance needs a path length per ray, which only a scene that asks for it has.
     fx.outputs.transmittance = fx.absorption;
     fx.outputs.transmittance_s = fx.outputs.transmittance_p = fx.film;
+    // The Stokes vectors need one per ray in, which only a scene that asks for them has.
+    for (const auto& row : output_table)
+      if (std::string_view(row.name).starts_with("stokes_"))
+        fx.outputs.set(row.id, fx.polarisation);
     fx.tir_handling = true;
     fx.fresnel = FresnelModel::exact;
     fx.per_ray_interfaces = fx.per_ray_interfaces || scene_.interfaces.size() > 1;
@@ -54,6 +58,7 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   effects_.absorption = fx.absorption;
   effects_.effect_wavelength = fx.effect_wavelength;
   effects_.film = fx.film;
+  effects_.polarisation = fx.polarisation;
 
   // The indices: one pair as arguments, a constant pair per interface, or per-ray dispersion
   // (src/scene/index_table.cpp, also what fuzz_scene_tracer exercises).
@@ -133,8 +138,15 @@ std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_waveleng
 }
 
 KernelConfig SceneTracer::config() const {
-  PerInput<bool> present{true, true, needs_wavelength_, needs_interface_index_,
-                         effects_.absorption};
+  PerInput<bool> present{true,
+                         true,
+                         needs_wavelength_,
+                         needs_interface_index_,
+                         effects_.absorption,
+                         effects_.polarisation,
+                         effects_.polarisation,
+                         effects_.polarisation,
+                         effects_.polarisation};
   return engine_->config_for(options_, Layout::packed, outputs_, effects_, present);
 }
 
@@ -165,6 +177,11 @@ void SceneTracer::check_present(const PerInput<bool>& inputs, const Outputs& out
          "has several interfaces");
   expect(effects_.absorption, inputs.path_length, "path_length",
          "asks for transmittance (Beer-Lambert over each ray's path length)");
+  for (const auto& [name, given] :
+       {std::pair{"stokes_s0", inputs.stokes_s0}, std::pair{"stokes_s1", inputs.stokes_s1},
+        std::pair{"stokes_s2", inputs.stokes_s2}, std::pair{"stokes_s3", inputs.stokes_s3}})
+    expect(effects_.polarisation, given, name,
+           "asks for Stokes vectors (stokes_* outputs from each ray's incident one)");
   for (const auto& row : output_table)
     expect(outputs_.has(row.id), outputs.has(row.id), row.name, "asks for it");
 }
@@ -198,6 +215,10 @@ HostBatch packed_scene_batch(const SceneRays<Real>& rays, const SceneResults<Rea
   one_per_ray(rays.wavelength_nm.size(), "wavelength_nm");
   one_per_ray(rays.interface_index.size(), "interface_index");
   one_per_ray(rays.path_length_mm.size(), "path_length_mm");
+  one_per_ray(rays.stokes_s0.size(), "stokes_s0");
+  one_per_ray(rays.stokes_s1.size(), "stokes_s1");
+  one_per_ray(rays.stokes_s2.size(), "stokes_s2");
+  one_per_ray(rays.stokes_s3.size(), "stokes_s3");
   if (rays.normal.size() != rays.incident.size())
     throw ArgumentError("normal holds " + std::to_string(rays.normal.size()) +
                         " values but incident " + std::to_string(rays.incident.size()) +
@@ -209,6 +230,10 @@ HostBatch packed_scene_batch(const SceneRays<Real>& rays, const SceneResults<Rea
   h.wavelength = rays.wavelength_nm;
   h.interface_index = rays.interface_index;
   h.path_length = rays.path_length_mm;
+  h.stokes_s0 = rays.stokes_s0;
+  h.stokes_s1 = rays.stokes_s1;
+  h.stokes_s2 = rays.stokes_s2;
+  h.stokes_s3 = rays.stokes_s3;
 #define REFRACT_COPY(name, NAME, KIND, DEFAULT) h.name = out.name;
   REFRACT_OUTPUTS(REFRACT_COPY)
 #undef REFRACT_COPY
@@ -241,6 +266,12 @@ cl::Event SceneTracer::enqueue(const DeviceBatch& batch, const std::vector<cl::E
                             ? "path_length buffer missing: the scene asks for transmittance"
                             : "path_length buffer given but the scene does not ask for "
                               "transmittance");
+  if (effects_.polarisation != (given(batch.stokes_s0) && given(batch.stokes_s1) &&
+                                given(batch.stokes_s2) && given(batch.stokes_s3)))
+    throw ArgumentError(effects_.polarisation
+                            ? "stokes_s0..s3 buffers missing: the scene asks for Stokes vectors"
+                            : "stokes buffers given but the scene does not ask for Stokes "
+                              "vectors");
   return engine_->enqueue_trace(batch, effects_, eta1_, eta2_, options_, wait_for);
 }
 
