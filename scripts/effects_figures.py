@@ -7,7 +7,9 @@ writes metal_reflectance.png: the catalogue's conductors (Johnson & Christy 1972
 behind vacuum, their normal-incidence reflectance over 380-780 nm with n, k interpolated per ray
 on the device, and gold's R_s and R_p against the angle of incidence at 550 nm; and
 thin_film.png: N-BK7 bare and with a quarter-wave MgF2 (n = 1.38) anti-reflection layer at
-normal incidence, and a soap film (n = 1.33 in air) reflectance against wavelength and thickness.
+normal incidence, and a soap film (n = 1.33 in air) reflectance against wavelength and thickness;
+and polarisation.png: the degree of polarisation of R and T for unpolarised light from air onto
+glass (n = 1.5) against the angle of incidence (the Stokes outputs, --stokes in).
 Needs numpy and matplotlib (python3-numpy, python3-matplotlib from scripts/setup.sh).
 """
 import argparse
@@ -27,22 +29,23 @@ METALS = ["gold", "silver", "copper", "aluminium"]
 COLOURS = {"gold": "#c9a227", "silver": "#8a8f98", "copper": "#b8733f", "aluminium": "#4a6fa5"}
 
 
-def trace(refract, work, scene, incident, wavelength, interface):
-    """Runs `refract trace` on the rays; returns the output arrays by name."""
+def trace(refract, work, scene, incident, wavelength=None, interface=None, stokes=None):
+    """Runs `refract trace` on the rays (with each per-ray input given); returns the outputs."""
     work.mkdir(parents=True, exist_ok=True)
     (work / "scene.json").write_text(json.dumps(scene))
     normal = np.tile(np.array([0.0, 0.0, 1.0], dtype=np.float32), (len(incident), 1))
     np.save(work / "incident.npy", incident.astype(np.float32))
     np.save(work / "normal.npy", normal)
-    np.save(work / "wavelength.npy", wavelength.astype(np.float32))
-    np.save(work / "interface.npy", interface.astype(np.int32))
+    args = [refract, "trace", "--scene", str(work / "scene.json"),
+            "--incident", str(work / "incident.npy"), "--normal", str(work / "normal.npy")]
+    for flag, name, values, dtype in (("--wavelength", "wavelength", wavelength, np.float32),
+                                      ("--interface", "interface", interface, np.int32),
+                                      ("--stokes", "stokes", stokes, np.float32)):
+        if values is not None:
+            np.save(work / f"{name}.npy", values.astype(dtype))
+            args += [flag, str(work / f"{name}.npy")]
     out = work / "out"
-    subprocess.run([refract, "trace", "--scene", str(work / "scene.json"),
-                    "--incident", str(work / "incident.npy"),
-                    "--normal", str(work / "normal.npy"),
-                    "--wavelength", str(work / "wavelength.npy"),
-                    "--interface", str(work / "interface.npy"),
-                    "--out", str(out), "--quiet"], check=True)
+    subprocess.run(args + ["--out", str(out), "--quiet"], check=True)
     return {name: np.load(out / f"{name}.npy") for name in scene["outputs"]}
 
 
@@ -97,6 +100,45 @@ def main():
     rp = r["reflectance_p"][g]
     print(f"gold at 550 nm: R_p minimum {rp.min():.4f} at {angles[rp.argmin()]:.1f} degrees")
     thin_film(a.refract, a.out)
+    polarisation(a.refract, a.out)
+
+
+def polarisation(refract, out):
+    """Degree of polarisation of R and T for unpolarised light from air onto glass (n = 1.5)."""
+    stokes = [f"stokes_{ray}_s{c}" for ray in ("reflected", "transmitted") for c in range(4)]
+    scene = {
+        "description": "Air onto glass of index 1.5: unpolarised light in.",
+        "materials": {"glass": {"index": 1.5}},
+        "interfaces": [{"name": "surface", "outside": "air", "inside": "glass"}],
+        "rays": {"sides": "entering"},
+        "outputs": stokes + ["reflectance"],
+    }
+    angles = np.arange(0, 90, 0.25)
+    unpolarised = np.tile(np.array([1.0, 0, 0, 0]), (len(angles), 1))
+    with tempfile.TemporaryDirectory() as tmp:
+        r = trace(refract, Path(tmp), scene, at_angle(angles), stokes=unpolarised)
+
+    def degree(ray):
+        s0, s1, s2, s3 = (r[f"stokes_{ray}_s{c}"].astype(np.float64) for c in range(4))
+        return np.sqrt(s1 ** 2 + s2 ** 2 + s3 ** 2) / s0
+
+    dop_r, dop_t = degree("reflected"), degree("transmitted")
+    brewster = np.degrees(np.arctan(1.5 / 1.000277))  # air's index at the d line
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    ax.plot(angles, dop_r, label="reflected", color="#1f77b4")
+    ax.plot(angles, dop_t, label="transmitted", color="#d62728")
+    ax.axvline(brewster, color="grey", lw=0.8, ls="--")
+    ax.text(brewster + 1, 0.5, f"Brewster {brewster:.1f}°", color="grey")
+    ax.set(xlabel="angle of incidence (degrees)", ylabel="degree of polarisation",
+           title="Unpolarised light, air onto glass (n = 1.5)", ylim=(0, 1.02))
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(Path(out) / "polarisation.png", dpi=110)
+    i = dop_r.argmax()
+    print(f"air -> glass: reflected degree of polarisation peaks at {dop_r[i]:.7f} at "
+          f"{angles[i]:.2f} degrees (Brewster {brewster:.2f}); transmitted at 89.75 degrees "
+          f"{dop_t[-1]:.4f}; S0 of R + S0 of T - 1 at most "
+          f"{np.abs(r['stokes_reflected_s0'] + r['stokes_transmitted_s0'] - 1).max():.2e}")
 
 
 def thin_film(refract, out):

@@ -421,6 +421,17 @@ std::vector<double> read_wavelengths(const std::string& file) {
   return nm;
 }
 
+std::vector<double> read_stokes(const std::string& file) {
+  const Loaded l = load(file, "--stokes", {Elem::float32, Elem::float64});
+  if (l.shape.size() != 2 || l.shape[1] != 4)
+    throw UsageError(where(file, "--stokes") + ": shape " + npy::format_shape(l.shape) +
+                     " is not (n, 4): expected each ray's Stokes vector S0, S1, S2, S3");
+  std::vector<double> s(l.elements());
+  for (std::size_t k = 0; k < s.size(); ++k)
+    visit(l, k, [&](auto v) { s[k] = static_cast<double>(v); });
+  return s;
+}
+
 std::vector<std::int64_t> read_interfaces(const std::string& file) {
   const Loaded l = load(file, "--interface",
                         {Elem::int8, Elem::uint8, Elem::int16, Elem::uint16, Elem::int32,

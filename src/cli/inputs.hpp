@@ -52,4 +52,8 @@ std::vector<double> read_wavelengths(const std::string& file);
 /// --interface: (n,) of any integer type (int8 to int64, uint8 to uint64), as int64.
 std::vector<std::int64_t> read_interfaces(const std::string& file);
 
+/// (n, 4) float32 or float64 .npy: each ray's Stokes vector (its own frame, <refract/outputs.h>),
+/// row-major: S0, S1, S2, S3 of ray 0, then ray 1, ...
+std::vector<double> read_stokes(const std::string& file);
+
 }  // namespace refract::cli::inputs

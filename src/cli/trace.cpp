@@ -191,6 +191,11 @@ void add_trace_command(CLI::App& app) {
                       "(n,) .npy of any integer type: each ray's interface, an index into the "
                       "scene's interfaces (required where it has several; out of range: status 2)")
           ->type_name("IDX.npy");
+  CLI::Option* stokes =
+      sub->add_option("--stokes", args->stokes_file,
+                      "(n, 4) float32 or float64 .npy: each ray's Stokes vector S0..S3 in its own "
+                      "frame (required where the scene lists a stokes_* output)")
+          ->type_name("S.npy");
   CLI::Option* fresnel =
       sub->add_option("--fresnel", args->fresnel,
                       "Fresnel equations for the reflectances: exact (default) or schlick")
@@ -254,6 +259,7 @@ void add_trace_command(CLI::App& app) {
     args->has_fresnel = fresnel->count() > 0;
     args->has_outputs = outputs->count() > 0;
     args->has_layout = layout->count() > 0;
+    args->has_stokes = stokes->count() > 0;
     run_subcommand([&] { return run_trace(*args); });
   });
 }

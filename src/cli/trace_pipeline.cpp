@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <charconv>
 #include <chrono>
@@ -763,6 +764,7 @@ std::vector<fs::path> input_files(const TraceArgs& args) {
                                     {args.has_incident, args.normal_file},
                                     {args.has_wavelength, args.wavelength_file},
                                     {args.has_interface, args.interface_file},
+                                    {args.has_stokes, args.stokes_file},
                                     {args.has_scene, args.scene_file}})
     if (given) files.push_back(fs::absolute(file));
   return files;
@@ -1005,6 +1007,9 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
   };
   if (w.given) same_count(w.nm.size(), "--wavelength", args.wavelength_file);
   if (args.has_interface) same_count(interface_index.size(), "--interface", args.interface_file);
+  const std::vector<double> stokes_in =
+      args.has_stokes ? inputs::read_stokes(args.stokes_file) : std::vector<double>{};
+  if (args.has_stokes) same_count(stokes_in.size() / 4, "--stokes", args.stokes_file);
 
   const scene::Scene s = media ? built_scene(args, media->first, media->second, w,
                                              args.has_outputs ? listed : default_outputs())
@@ -1047,6 +1052,11 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
                      std::to_string(s.interfaces.size()) +
                      " interfaces and each ray says which it meets (0 to " +
                      std::to_string(s.interfaces.size() - 1) + ")");
+  if (args.has_stokes != analysis.effects.polarisation)
+    throw UsageError(args.has_stokes
+                         ? "--stokes " + args.stokes_file + ": scene '" + s.source +
+                               "' lists no stokes_* output"
+                         : "--stokes S.npy is required: " + analysis.reason("polarisation"));
   // The output directory is locked and its fresh temporary made before the device is opened: a
   // second writer of DIR, or a DIR that cannot be replaced, fails before any work.
   io::OutputTransaction transaction;
@@ -1095,6 +1105,18 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
   }
   if (tracer.needs_wavelength()) batch.wavelength = wavelength;
   if (tracer.needs_interface_index()) batch.interface_index = interface_index;
+  // The Stokes vectors, one input per component (the table's four scalar inputs).
+  std::array<std::vector<Real>, 4> stokes;
+  if (args.has_stokes) {
+    for (std::size_t c = 0; c < 4; ++c) {
+      stokes[c].resize(n);
+      for (std::size_t k = 0; k < n; ++k) stokes[c][k] = static_cast<Real>(stokes_in[4 * k + c]);
+    }
+    batch.stokes_s0 = stokes[0];
+    batch.stokes_s1 = stokes[1];
+    batch.stokes_s2 = stokes[2];
+    batch.stokes_s3 = stokes[3];
+  }
   for (const auto& row : output_table) {
     if (!r.wanted.has(row.id)) continue;
     if (row.kind == ElementKind::byte) {

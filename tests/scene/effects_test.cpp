@@ -274,9 +274,13 @@ TEST(EffectsReasons, OneReasonPerEffectInMemberOrder) {
   EXPECT_THAT(names, testing::ElementsAre("transmitted", "reflected", "status", "reflectance",
                                           "reflectance_s", "reflectance_p", "eta", "cos_theta_t",
                                           "transmittance", "transmittance_s", "transmittance_p",
+                                          "stokes_reflected_s0", "stokes_reflected_s1",
+                                          "stokes_reflected_s2", "stokes_reflected_s3",
+                                          "stokes_transmitted_s0", "stokes_transmitted_s1",
+                                          "stokes_transmitted_s2", "stokes_transmitted_s3",
                                           "tir_handling", "tir_policy", "fresnel", "dispersion",
                                           "per_ray_interfaces", "conductor", "absorption", "film",
-                                          "effect_wavelength"));
+                                          "effect_wavelength", "polarisation"));
   EXPECT_THROW((void)x.reason("colour"), refract::Error);
   // Every output is on; exact Fresnel for the s/p split; several interfaces; dispersive.
   const Effects& e = x.effects;
