@@ -402,6 +402,18 @@ TEST(Polarisation, ExplainSaysWhyAndErrorsNameWhatIsMissing) {
   const effects::Explained none = effects::analyse(
       scene::Builder("glass").interface("a", "air", "N-BK7").output("status").build());
   EXPECT_FALSE(none.effects.polarisation);
+  // Conductors and coatings have complex amplitudes the Mueller matrices here do not carry.
+  try {
+    (void)scene::Builder("gold")
+        .interface("mirror", "vacuum", "gold")
+        .output("stokes_reflected_s0")
+        .build();
+    ADD_FAILURE() << "a conductor with a Stokes output was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bare dielectric interfaces; this one is a conductor"),
+              std::string::npos)
+        << e.what();
+  }
   // Missing Stokes inputs are named.
   SceneTracer tracer(engine(), glass_scene(false));
   Rays rays;
