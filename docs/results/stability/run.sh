@@ -13,15 +13,21 @@ cd "$(dirname "$0")/../../.."
 export POCL_CACHE_DIR="$PWD/build/pocl-cache" REFRACT_CACHE_DIR="$PWD/build/refract-cache"
 old=$(mktemp -d)
 trap 'rm -rf "$old"' EXIT
+# Today's kernels folder with the files issue #12 changed taken from d94ebc5 (the host includes
+# files added since, e.g. the surface effects', which the benchmark's kernels do not use).
+changed=(kernels/types/vec3.cl kernels/trace_rays.cl kernels/formulas/heckbert.cl
+         kernels/formulas/whitted.cl kernels/formulas/other.cl kernels/formulas/reflect.cl
+         kernels/formulas/fresnel.cl)
 for w in 0 1; do
   mkdir -p "$old/w$w"
-  git archive d94ebc5 kernels include | tar -x -C "$old/w$w"
+  git archive HEAD kernels include | tar -x -C "$old/w$w"
+  git archive d94ebc5 "${changed[@]}" | tar -x -C "$old/w$w"
   sed -i "1i #define REFRACT_METHOD_WHITTED $w" "$old/w$w/kernels/trace_rays.cl"
 done
 dir=docs/results/stability
 common=(--sizes 16,24 --forms textbook,stable --precisions float --layouts planar --rays-per-item 16
         --no-build --no-launch --no-accuracy --no-end-to-end --no-peers --repeats 7)
-for r in 1 2 3; do
+for r in 1 2; do
   REFRACT_KERNEL_DIR="$old/w0/kernels" build/bench/refract-bench "${common[@]}" --methods heckbert,other \
     --json "$dir/before-ho-$r.json" >"$dir/before-ho-$r.txt"
   REFRACT_KERNEL_DIR="$old/w1/kernels" build/bench/refract-bench "${common[@]}" --methods whitted \

@@ -23,7 +23,7 @@ def load(pattern):
 
 before = load("before-*.json")
 after = load("after-*.json")
-print("Kernel time, median over 3 alternating runs of each run's median (7 samples), float planar "
+print("Kernel time, median over 2 alternating runs of each run's median (7 samples), float planar "
       "r16, PoCL on the CPU; 2^16 rays fit in the cache, 2^24 do not.\n")
 print("| method | rays | form | before (µs) | after (µs) | after/before | stable/textbook before | "
       "stable/textbook after |")
