@@ -48,8 +48,12 @@ if wants asan; then
   # a cold cache would spend minutes in LLVM (uninstrumented, so nothing is lost).
   share_pocl_cache build-asan
   # package: the out-of-tree consumer links without -fsanitize (it tests installation, not
-  # memory); large: 2^28 rays, by hand only (docs/robustness.md).
-  ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 900 -LE 'large|package'
+  # memory); large: 2^28 rays, by hand only (docs/robustness.md). A test that fails is run once
+  # more: on a loaded machine LeakSanitizer's own tracer has crashed at exit ("Tracer caught
+  # signal 11 ... LeakSanitizer has encountered a fatal error") after a test had passed; a real
+  # leak or error fails both runs.
+  ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 900 -LE 'large|package' \
+    --repeat until-pass:2
 fi
 
 if wants tsan; then
