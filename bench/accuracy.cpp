@@ -173,9 +173,6 @@ AccuracyResult AccuracyProbe::measure(const Variant& v) {
     }
     r.hard_rays += fs.count;
     r.hard_nan += fs.nan_count;
-    // Absurd ratios (1e-20, 1e20) are held to "no NaN" only: the TIR decision is out of reach of
-    // every form there (docs/accuracy.md).
-    if (family.name == "absurd-ratio") continue;
     r.hard_tir_misclassified += fs.tir_misclassified;
     r.hard_side_errors += fs.side_errors - fs.side_errors_near_tangent;
     if (fs.max_conditioned_error > r.hard_max_conditioned_error || r.hard_worst_family.empty()) {

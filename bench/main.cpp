@@ -93,7 +93,7 @@ std::map<std::string, AccuracyResult> measure_accuracy(refract::Engine& engine,
   if (options.hard_case_rays > 0)
     std::printf(
         "; worst angle error / (u (1 + kappa)) over the hard-case families (%d rays per batch; "
-        "non-unit for whitted only, absurd-ratio for NaN only), the tests' bound for a stable "
+        "those within the variant's contract, accuracy::in_contract), the tests' bound for a stable "
         "form beside it",
         options.hard_case_rays);
   std::printf(":\n");

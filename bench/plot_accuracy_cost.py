@@ -186,7 +186,8 @@ def markdown(rows, fronts, log2, speed_label, costs, cost_sizes, meta, command):
     lines.append(
         "Standard error: max angle error (radians) on the standard workload. Hard cases: worst "
         "angle error / (u (1 + kappa)) over the hard-case families (family in brackets; "
-        "non-unit counted for whitted only, absurd ratios for NaN only); the tests' bound for a "
+        "those within the variant's contract: every family for a stable form, unit I and N for a "
+        "textbook one); the tests' bound for a "
         "stable form of that tier beside it. Pareto: not beaten in both speed and that error by "
         "another variant (std = standard workload panel, hard = hard-case panel). "
         f"{speed_label}: median [slowest–fastest sample].")
