@@ -35,6 +35,7 @@ if(REFRACT_BUILD_FUZZ)
   add_library(refract_core_fuzz STATIC ${PROJECT_SOURCE_DIR}/src/io/npy.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/scene.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/materials.cpp
+                                       ${PROJECT_SOURCE_DIR}/src/scene/metal_tables.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/effects.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/index_table.cpp
                                        ${PROJECT_SOURCE_DIR}/src/engine/conventions.cpp
