@@ -9,7 +9,7 @@
  * REFRACT_LEAVING(i_dot_n) is that test, on a dot product of any type (and lane-wise on OpenCL
  * vectors, where it yields -1 for true). The kernels apply it to the exact sign of I·N for the
  * values given (kernels/types/vec3.cl, refract_dot3_positive), the host to refract::dot_sign:
- * never to a rounded dot product, whose sign is wrong for a fifth of near-grazing rays.
+ * never to a rounded dot product, whose sign is wrong for many near-grazing rays.
  */
 #ifndef REFRACT_ORIENTATION_H
 #define REFRACT_ORIENTATION_H
