@@ -12,10 +12,9 @@ inline void REFRACT_FN(refract_fresnel_dielectric)(refract_real_v cos_i, refract
                                                    refract_real_v* rs2, refract_real_v* rp2) {
   refract_real_v a = eta_i * cos_i, b = eta_t * cos_t;
   refract_real_v c = eta_t * cos_i, d = eta_i * cos_t;
-  refract_mask_v reflects = (a + b > REFRACT_R(0)) & (eta_i != eta_t);
-  refract_real_v rs = reflects ? REFRACT_DIV(a - b, a + b) : REFRACT_R(0);
-  refract_real_v rp = ((c + d > REFRACT_R(0)) & (eta_i != eta_t)) ? REFRACT_DIV(c - d, c + d)
-                                                                   : REFRACT_R(0);
+  refract_mask_v interface = eta_i != eta_t;
+  refract_real_v rs = ((a + b > REFRACT_R(0)) & interface) ? REFRACT_DIV(a - b, a + b) : REFRACT_R(0);
+  refract_real_v rp = ((c + d > REFRACT_R(0)) & interface) ? REFRACT_DIV(c - d, c + d) : REFRACT_R(0);
   *rs2 = rs * rs;
   *rp2 = rp * rp;
 }
