@@ -103,6 +103,9 @@ inline refract_ray_effects ray_effects(ulong k, __global const int* interface_in
 
 typedef struct {
   refract_real rs, rp, ts, tp;
+  // With REFRACT_POLARISATION, the amplitudes too (polarisation.cl's s/p basis): r_s, r_p and
+  // T's power-weighted t_s* t_p (|t_s|^2, |t_p|^2 weighted are ts, tp).
+  refract_real rs_re, rs_im, rp_re, rp_im, tx_re, tx_im;
 } refract_film;
 
 typedef struct {
@@ -127,13 +130,47 @@ inline void film_r_t(refract_film_matrix m, refract_real eta0, refract_real etat
   *t = REFRACT_DIV(REFRACT_R(4) * eta0 * etat, den);
 }
 
+// The amplitude r = (nr + i ni)/(dr + i di) of the same quotient, and the denominator dr + i di
+// itself (t = 2 eta0/(dr + i di): its phase is that of the conjugate of the denominator).
+inline void film_amplitude(refract_film_matrix m, refract_real eta0, refract_real etat,
+                           refract_real* r_re, refract_real* r_im, refract_real* d_re,
+                           refract_real* d_im) {
+  refract_real nr = eta0 * m.a - etat * m.d, ni = eta0 * etat * m.b - m.c;
+  refract_real dr = eta0 * m.a + etat * m.d, di = eta0 * etat * m.b + m.c;
+  refract_real den = dr * dr + di * di;
+  *r_re = REFRACT_DIV(nr * dr + ni * di, den);
+  *r_im = REFRACT_DIV(ni * dr - nr * di, den);
+  *d_re = dr;
+  *d_im = di;
+}
+
+// The same with an evanescent substrate (total internal reflection), eta_t = i h (h real):
+// r = (X - iY)/(X + iY), X = eta0 (A - B h), Y = C + D h, of modulus 1.
+inline void film_amplitude_evanescent(refract_film_matrix m, refract_real eta0, refract_real h,
+                                      refract_real* r_re, refract_real* r_im) {
+  refract_real x = eta0 * (m.a - m.b * h), y = m.c + m.d * h;
+  refract_real den = x * x + y * y;
+  *r_re = REFRACT_DIV((x - y) * (x + y), den);
+  *r_im = REFRACT_DIV(REFRACT_R(-2) * x * y, den);
+}
+
 // The coated interface's R and T (s, p) for one ray: I towards the surface, N into the outside
 // (eta1), indices as the ray sees them. Where no wave propagates in the far medium (TIR, grazing
 // incidence) R = 1 and T = 0, as for the bare interface.
+//
+// The amplitudes (REFRACT_POLARISATION): this method's p admittance n/cos gives r_p the opposite
+// sign of polarisation.cl's basis (a bare interface: (eta0 - etat)/(eta0 + etat) = -(cos_i -
+// eta cos_t)/(cos_i + eta cos_t)), so r_p is negated; t_p's sign agrees (both positive for a bare
+// interface). T's t_s* t_p weighted by the power it carries: 4 sqrt(eta0s etats eta0p etatp)
+// D_s conj(D_p) / (|D_s|^2 |D_p|^2) with D the denominators and sqrt(...) = n0 nt. Under TIR the
+// substrate's admittances are i|gt| (s) and -i nt^2/|gt| (p): the decaying wave's (phasors
+// exp(i(k.r - wt)), as polarisation.cl's cos_t = i kappa). Grazing incidence: r_s = r_p = -1.
 inline refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refract_real eta1,
                              refract_real eta2, refract_ray_effects fx,
                              __global const refract_real* table) {
-  refract_film f = {REFRACT_R(1), REFRACT_R(1), REFRACT_R(0), REFRACT_R(0)};
+  refract_film f = {REFRACT_R(1),  REFRACT_R(1), REFRACT_R(0),  REFRACT_R(0),
+                    REFRACT_R(-1), REFRACT_R(0), REFRACT_R(-1), REFRACT_R(0),
+                    REFRACT_R(0),  REFRACT_R(0)};
   // The side from the exact sign of I·N, as trace_rays.cl decides it; the cosine from the
   // normalised geometry where the formula takes I and N of any length.
   int leaving = refract_dot3_positive_x1(i, n);
@@ -143,8 +180,11 @@ inline refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refract_real 
   refract_real n0 = leaving ? eta2 : eta1, nt = leaving ? eta1 : eta2;
   refract_real beta = n0 * n0 * ((REFRACT_R(1) - cos_i) * (REFRACT_R(1) + cos_i));
   refract_real g0 = n0 * cos_i, gt2 = nt * nt - beta;
-  if (!(g0 > REFRACT_R(0)) || !(gt2 > REFRACT_R(0))) return f;
-  refract_real gt = REFRACT_SQRT(gt2);
+  if (!(g0 > REFRACT_R(0))) return f;
+  // Under TIR only the amplitudes (for polarisation) need the layers.
+  if (!REFRACT_POLARISATION) {
+    if (!(gt2 > REFRACT_R(0))) return f;
+  }
   refract_film_matrix ms = {REFRACT_R(1), REFRACT_R(0), REFRACT_R(0), REFRACT_R(1)}, mp = ms;
   for (uint k = 0; k < fx.film_layers; ++k) {
     uint j = leaving ? fx.film_layers - 1 - k : k;
@@ -170,7 +210,45 @@ inline refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refract_real 
     ms = film_multiply(ms, ls);
     mp = film_multiply(mp, lp);
   }
+  refract_real eta0p = REFRACT_DIV(n0, cos_i);
+  if (!(gt2 > REFRACT_R(0))) {
+    if (REFRACT_POLARISATION && gt2 == gt2) {  // not NaN
+      refract_real h = REFRACT_SQRT(-gt2);
+      film_amplitude_evanescent(ms, g0, h, &f.rs_re, &f.rs_im);
+      film_amplitude_evanescent(mp, eta0p, REFRACT_DIV(-(nt * nt), h), &f.rp_re, &f.rp_im);
+      f.rp_re = -f.rp_re;
+      f.rp_im = -f.rp_im;
+    }
+    return f;
+  }
+  refract_real gt = REFRACT_SQRT(gt2);
   film_r_t(ms, g0, gt, &f.rs, &f.ts);
   film_r_t(mp, REFRACT_DIV(n0, cos_i), REFRACT_DIV(nt * nt, gt), &f.rp, &f.tp);
+  if (REFRACT_POLARISATION) {
+    refract_real ds_re, ds_im, dp_re, dp_im;
+    film_amplitude(ms, g0, gt, &f.rs_re, &f.rs_im, &ds_re, &ds_im);
+    film_amplitude(mp, eta0p, REFRACT_DIV(nt * nt, gt), &f.rp_re, &f.rp_im, &dp_re, &dp_im);
+    f.rp_re = -f.rp_re;
+    f.rp_im = -f.rp_im;
+    refract_real w = REFRACT_DIV(REFRACT_R(4) * n0 * nt, (ds_re * ds_re + ds_im * ds_im) *
+                                                             (dp_re * dp_re + dp_im * dp_im));
+    f.tx_re = w * (ds_re * dp_re + ds_im * dp_im);
+    f.tx_im = w * (ds_im * dp_re - ds_re * dp_im);
+  }
   return f;
 }
+
+#if REFRACT_POLARISATION
+// One ray's coating amplitudes into polarisation.cl's lanes (the one-ray build and the tail).
+inline void film_amplitudes(interface_amplitudes_x1* a, refract_film f, int coated) {
+  a->coated = coated ? -1 : 0;
+  a->rs_re = f.rs_re;
+  a->rs_im = f.rs_im;
+  a->rp_re = f.rp_re;
+  a->rp_im = f.rp_im;
+  a->ts2 = f.ts;
+  a->tp2 = f.tp;
+  a->tx_re = f.tx_re;
+  a->tx_im = f.tx_im;
+}
+#endif

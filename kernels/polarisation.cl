@@ -1,8 +1,31 @@
 // refract: polarisation (REFRACT_POLARISATION), one lane set at a time: the Stokes vectors of R
-// and T from the incident ray's (inputs stokes_s0..s3), by the Mueller matrices of a bare
-// dielectric interface built from the exact Fresnel amplitudes. Conventions as in trace_rays.cl
-// (I towards the surface, N into medium 1, eta1 on N's side); the Stokes frame is the one of
-// outputs.h: each ray's own reference axes x (Duff et al.'s basis of its direction), y = d x x.
+// and T from the incident ray's (inputs stokes_s0..s3), by the Mueller matrices of the interface
+// built from its exact complex amplitudes: a bare dielectric's Fresnel ones, a conductor's
+// (REFRACT_CONDUCTOR, formulas/conductor.cl) or a coated interface's (REFRACT_FILM, the
+// characteristic matrix of effect_tables.cl). Conventions as in trace_rays.cl (I towards the
+// surface, N into medium 1, eta1 on N's side); the Stokes frame is the one of outputs.h: each
+// ray's own reference axes x (Duff et al.'s basis of its direction), y = d x x.
+
+// What an interface's own effects give a lane instead of the bare dielectric's amplitudes:
+// `metal` lanes a conductor inside of index n + ik (its amplitudes are computed here, from the
+// same cosine as the dielectric's); `coated` lanes the coating's r_s, r_p (complex, this file's
+// s/p basis) and T's power-weighted products |t_s|^2, |t_p|^2 and t_s* t_p (effect_tables.cl,
+// ray_film). Read only where the build has the effect.
+typedef struct {
+  refract_mask_v metal, coated;
+  refract_real_v metal_n, metal_k;
+  refract_real_v rs_re, rs_im, rp_re, rp_im, ts2, tp2, tx_re, tx_im;
+} REFRACT_FN(interface_amplitudes);
+
+// A bare dielectric interface on every lane.
+inline REFRACT_FN(interface_amplitudes) REFRACT_FN(bare_amplitudes)(void) {
+  REFRACT_FN(interface_amplitudes) a;
+  refract_real_v zero = (refract_real_v)(0);
+  a.metal = a.coated = (refract_mask_v)(0);
+  a.metal_n = a.metal_k = a.rs_re = a.rs_im = a.rp_re = a.rp_im = zero;
+  a.ts2 = a.tp2 = a.tx_re = a.tx_im = zero;
+  return a;
+}
 
 // The reference x axis of unit direction d: the first tangent of Duff, Burgess, Christensen et
 // al., "Building an orthonormal basis, revisited" (JCGT 2017), as Mitsuba 3's stokes_basis. It
@@ -51,13 +74,15 @@ inline void REFRACT_FN(stokes_mueller)(refract_real_v m, refract_real_v d, refra
 // Under total internal reflection ct = i kappa, kappa = sqrt(eta^2 sin^2 - 1) (the evanescent
 // wave decays): rs, rp have modulus 1 and phases of their own, whose difference turns linear into
 // elliptical polarisation (S2 -> S3). T is weighted by the power it carries through the interface
-// (ct/(eta ci)), so S0 of R and of T add up to S0 of the incident ray. Invalid rays (status 2):
-// both zero; no T (status 1): T's zero.
+// (ct/(eta ci)), so S0 of R and of T add up to S0 of the incident ray. Lanes with a conductor or
+// a coating (`own`) take their amplitudes from there instead, in the same frames; a conductor
+// has no T. Invalid rays (status 2): both zero; no T (status 1): T's zero.
 inline void REFRACT_FN(apply_polarisation)(REFRACT_FN(ray_result) * o, refract_vec3_v i,
                                            refract_vec3_v n, refract_real_v eta1,
                                            refract_real_v eta2, refract_real_v s0,
                                            refract_real_v s1, refract_real_v s2,
-                                           refract_real_v s3) {
+                                           refract_real_v s3,
+                                           REFRACT_FN(interface_amplitudes) own) {
   refract_mask_v leaving = REFRACT_LEAVING(REFRACT_FN(refract_dot3)(i, n));
   refract_vec3_v d = REFRACT_FN(refract_scale3)(
       i, REFRACT_DIV(REFRACT_R(1), REFRACT_SQRT(REFRACT_FN(refract_dot3)(i, i))));
@@ -92,10 +117,34 @@ inline void REFRACT_FN(apply_polarisation)(REFRACT_FN(ray_result) * o, refract_v
   refract_real_v rp_re = tir ? REFRACT_DIV(ap * ap - bp * bp, np) : REFRACT_DIV(ap - bp, ap + bp);
   refract_real_v rp_im = tir ? REFRACT_DIV(REFRACT_R(-2) * ap * bp, np) : REFRACT_R(0);
   refract_real_v rs2 = rs_re * rs_re + rs_im * rs_im, rp2 = rp_re * rp_re + rp_im * rp_im;
+  refract_real_v r_m = REFRACT_R(0.5) * (rs2 + rp2), r_d = REFRACT_R(0.5) * (rs2 - rp2),
+                 r_cr = rs_re * rp_re + rs_im * rp_im, r_ci = rs_re * rp_im - rs_im * rp_re;
+  if (REFRACT_CONDUCTOR || REFRACT_FILM) {
+    // The conductor's or the coating's amplitudes where the lane has one (the dielectric's
+    // arithmetic above is kept as it is for the others).
+    refract_real_v ors_re = own.rs_re, ors_im = own.rs_im, orp_re = own.rp_re,
+                   orp_im = own.rp_im;
+    if (REFRACT_CONDUCTOR) {
+      // eta1 is the outside's index: a ray reaches a conductor from there (from inside it is
+      // invalid and zeroed below).
+      refract_real_v m_rs_re, m_rs_im, m_rp_re, m_rp_im;
+      REFRACT_FN(refract_fresnel_conductor_amplitudes)
+      (cos_i, eta1, own.metal_n, own.metal_k, &m_rs_re, &m_rs_im, &m_rp_re, &m_rp_im);
+      ors_re = own.metal ? m_rs_re : ors_re;
+      ors_im = own.metal ? m_rs_im : ors_im;
+      orp_re = own.metal ? m_rp_re : orp_re;
+      orp_im = own.metal ? m_rp_im : orp_im;
+    }
+    refract_mask_v mine = own.metal | own.coated;
+    refract_real_v ors2 = ors_re * ors_re + ors_im * ors_im,
+                   orp2 = orp_re * orp_re + orp_im * orp_im;
+    r_m = mine ? REFRACT_R(0.5) * (ors2 + orp2) : r_m;
+    r_d = mine ? REFRACT_R(0.5) * (ors2 - orp2) : r_d;
+    r_cr = mine ? ors_re * orp_re + ors_im * orp_im : r_cr;
+    r_ci = mine ? ors_re * orp_im - ors_im * orp_re : r_ci;
+  }
   refract_real_v r[4] = {s0, in1, in2, s3};
-  REFRACT_FN(stokes_mueller)
-  (REFRACT_R(0.5) * (rs2 + rp2), REFRACT_R(0.5) * (rs2 - rp2), rs_re * rp_re + rs_im * rp_im,
-   rs_re * rp_im - rs_im * rp_re, r);
+  REFRACT_FN(stokes_mueller)(r_m, r_d, r_cr, r_ci, r);
   refract_vec3_v d_r = REFRACT_FN(refract_fma3)(nn, REFRACT_R(2) * cos_i, d);
   refract_vec3_v x_r = REFRACT_FN(stokes_reference)(d_r);
   REFRACT_FN(stokes_rotate)
@@ -108,9 +157,17 @@ inline void REFRACT_FN(apply_polarisation)(REFRACT_FN(ray_result) * o, refract_v
   refract_real_v ts2 = REFRACT_DIV(four, (as + bs) * (as + bs));
   refract_real_v tp2 = REFRACT_DIV(four, (ap + bp) * (ap + bp));
   refract_real_v tstp = REFRACT_DIV(four, (as + bs) * (ap + bp));
+  refract_real_v t_m = REFRACT_R(0.5) * (ts2 + tp2), t_d = REFRACT_R(0.5) * (ts2 - tp2),
+                 t_cr = tstp, t_ci = REFRACT_R(0);
+  if (REFRACT_FILM) {
+    // The coating's (its layers are parallel: T leaves in the bare interface's direction).
+    t_m = own.coated ? REFRACT_R(0.5) * (own.ts2 + own.tp2) : t_m;
+    t_d = own.coated ? REFRACT_R(0.5) * (own.ts2 - own.tp2) : t_d;
+    t_cr = own.coated ? own.tx_re : t_cr;
+    t_ci = own.coated ? own.tx_im : t_ci;
+  }
   refract_real_v t[4] = {s0, in1, in2, s3};
-  REFRACT_FN(stokes_mueller)
-  (REFRACT_R(0.5) * (ts2 + tp2), REFRACT_R(0.5) * (ts2 - tp2), tstp, REFRACT_R(0), t);
+  REFRACT_FN(stokes_mueller)(t_m, t_d, t_cr, t_ci, t);
   refract_vec3_v d_t = REFRACT_FN(refract_fma3)(nn, eta * cos_i - root, REFRACT_FN(refract_scale3)(d, eta));
   refract_vec3_v x_t = REFRACT_FN(stokes_reference)(d_t);
   REFRACT_FN(stokes_rotate)

@@ -80,8 +80,9 @@ inline void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_real* inter
                     REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta2, eta1));
   if (REFRACT_CONDUCTOR)
     apply_conductor_x1(&o, i, n, e1, fx.metal_n, fx.metal_k, fx.conductor);
+  refract_film f;
   if (REFRACT_FILM) {
-    refract_film f = ray_film(i, n, e1, e2, fx, effect_table);
+    f = ray_film(i, n, e1, e2, fx, effect_table);
     apply_film_x1(&o, f.rs, f.rp, f.ts, f.tp, fx.film_layers > 0u);
   }
   if (REFRACT_ABSORPTION)
@@ -95,10 +96,17 @@ inline void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_real* inter
 #endif
 #if REFRACT_POLARISATION
   // The Stokes vectors of R and T (polarisation.cl): only in a program that has them.
+  interface_amplitudes_x1 own = bare_amplitudes_x1();
+#if REFRACT_EFFECTS
+  own.metal = fx.conductor ? -1 : 0;
+  own.metal_n = fx.metal_n;
+  own.metal_k = fx.metal_k;
+  if (REFRACT_FILM) film_amplitudes(&own, f, fx.film_layers > 0u);
+#endif
   apply_polarisation_x1(&o, load_rays_x1(incident, k, plane_stride),
                         load_rays_x1(normal, k, plane_stride), e1, e2,
                         (refract_real)stokes_s0[k], (refract_real)stokes_s1[k],
-                        (refract_real)stokes_s2[k], (refract_real)stokes_s3[k]);
+                        (refract_real)stokes_s2[k], (refract_real)stokes_s3[k], own);
 #endif
   store_outputs_x1(REFRACT_OUTPUT_ARGS k, plane_stride, o, REFRACT_STORE_UNALIGNED);
 }
@@ -158,6 +166,10 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
           coated[REFRACT_RAYS_PER_ITEM];
       refract_real film_rs[REFRACT_RAYS_PER_ITEM], film_rp[REFRACT_RAYS_PER_ITEM],
           film_ts[REFRACT_RAYS_PER_ITEM], film_tp[REFRACT_RAYS_PER_ITEM];
+#if REFRACT_POLARISATION
+      // The coating's amplitudes, for the Stokes vectors below.
+      refract_film films[REFRACT_RAYS_PER_ITEM];
+#endif
       for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j) {
         refract_ray_effects fx =
             ray_effects(first + j, interface_index, wavelength, effect_table, interface_count);
@@ -180,6 +192,9 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
           film_rp[j] = f.rp;
           film_ts[j] = f.ts;
           film_tp[j] = f.tp;
+#if REFRACT_POLARISATION
+          films[j] = f;
+#endif
         }
       }
       bad |= refract_int_mask_v(refract_vload_v(0, fx_bad));
@@ -217,10 +232,38 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
         st2[j] = (refract_real)stokes_s2[first + j];
         st3[j] = (refract_real)stokes_s3[first + j];
       }
+      REFRACT_FN(interface_amplitudes) own = REFRACT_FN(bare_amplitudes)();
+#if REFRACT_EFFECTS
+      own.metal = refract_int_mask_v(refract_vload_v(0, metal));
+      own.metal_n = refract_vload_v(0, metal_n);
+      own.metal_k = refract_vload_v(0, metal_k);
+      if (REFRACT_FILM) {
+        refract_real rs_re[REFRACT_RAYS_PER_ITEM], rs_im[REFRACT_RAYS_PER_ITEM],
+            rp_re[REFRACT_RAYS_PER_ITEM], rp_im[REFRACT_RAYS_PER_ITEM],
+            tx_re[REFRACT_RAYS_PER_ITEM], tx_im[REFRACT_RAYS_PER_ITEM];
+        for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j) {
+          rs_re[j] = films[j].rs_re;
+          rs_im[j] = films[j].rs_im;
+          rp_re[j] = films[j].rp_re;
+          rp_im[j] = films[j].rp_im;
+          tx_re[j] = films[j].tx_re;
+          tx_im[j] = films[j].tx_im;
+        }
+        own.coated = refract_int_mask_v(refract_vload_v(0, coated));
+        own.rs_re = refract_vload_v(0, rs_re);
+        own.rs_im = refract_vload_v(0, rs_im);
+        own.rp_re = refract_vload_v(0, rp_re);
+        own.rp_im = refract_vload_v(0, rp_im);
+        own.ts2 = refract_vload_v(0, film_ts);
+        own.tp2 = refract_vload_v(0, film_tp);
+        own.tx_re = refract_vload_v(0, tx_re);
+        own.tx_im = refract_vload_v(0, tx_im);
+      }
+#endif
       REFRACT_FN(apply_polarisation)(&o, REFRACT_FN(load_rays)(incident, first, plane_stride),
                                      REFRACT_FN(load_rays)(normal, first, plane_stride), e1, e2,
                                      refract_vload_v(0, st0), refract_vload_v(0, st1),
-                                     refract_vload_v(0, st2), refract_vload_v(0, st3));
+                                     refract_vload_v(0, st2), refract_vload_v(0, st3), own);
 #endif
       REFRACT_FN(store_outputs)(REFRACT_OUTPUT_ARGS first, plane_stride, o, store_kind);
     } else {

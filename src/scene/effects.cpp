@@ -322,8 +322,10 @@ Explained analyse(const Scene& s) {
   say("polarisation",
       e.polarisation
           ? "a stokes_* output is asked for: each ray's Stokes vector (stokes_s0..s3) is rotated "
-            "into the s/p frame, multiplied by the Mueller matrices of the exact Fresnel "
-            "amplitudes (their phases under TIR) and rotated into R's and T's own frames"
+            "into the s/p frame, multiplied by the Mueller matrices of the exact complex "
+            "amplitudes (a dielectric's Fresnel ones with their phases under TIR, a "
+            "conductor's for n + ik, a coating's from its characteristic matrix) and rotated "
+            "into R's and T's own frames"
           : "no stokes_reflected_*/stokes_transmitted_* in outputs");
   return x;
 }

@@ -508,20 +508,6 @@ Scene finish(Scene s) {
            "schlick gives only the unpolarised reflectance; reflectance_s and reflectance_p "
            "need fresnel 'exact'");
 
-  // Polarisation: the Mueller matrices of polarisation.cl are those of a bare dielectric
-  // interface (real indices); a conductor's or a coating's would need their complex amplitudes.
-  bool stokes = false;
-  for (const auto& o : s.outputs) stokes = stokes || o.rfind("stokes_", 0) == 0;
-  for (std::size_t i = 0; stokes && i < s.interfaces.size(); ++i) {
-    const Interface& f = s.interfaces[i];
-    if (!f.coating.empty() || s.materials.at(f.inside).is_conductor())
-      r.fail(child(child("/interfaces", i), f.coating.empty() ? "inside" : "coating"),
-             "interface '" + f.name +
-                 "': the stokes_* outputs are for bare dielectric interfaces; "
-                 "this one " +
-                 (f.coating.empty() ? "is a conductor" : "is coated"));
-  }
-
   const std::string wp = "/rays/wavelength_nm";
   if (s.wavelength_nm) {
     const auto [lo, hi] = *s.wavelength_nm;

@@ -1,5 +1,6 @@
 // Polarisation (issue 16): the Stokes vectors of R and T from each ray's incident Stokes vector,
-// by the Mueller matrices of a bare dielectric interface (kernels/polarisation.cl). Checked
+// by the Mueller matrices of the interface's complex amplitudes: a bare dielectric's, a
+// conductor's, a coated interface's (kernels/polarisation.cl). Checked
 // against Jones calculus in long double (the field itself carried through the s/p split and the
 // exact complex Fresnel amplitudes, then projected on the outgoing ray's frame), and against the
 // physics every Mueller matrix must keep: degree of polarisation <= 1, reflection at Brewster's
@@ -15,6 +16,7 @@
 #include <complex>
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <numbers>
 #include <random>
 #include <string>
@@ -158,10 +160,30 @@ std::array<LD, 4> stokes(C ex, C ey) {
 struct Expected {
   std::array<LD, 4> r, t;
 };
+/// An interface's amplitudes for one ray in the s/p basis of polarisation.cl: r_s, r_p, and
+/// t_s, t_p (total fields) with `power` the weight of T's Stokes vector (0: no T).
+struct Amplitudes {
+  C rs, rp, ts, tp;
+  LD power = 0;
+};
+/// The amplitudes from ci = cos(theta_i), eta = n_i/n_t of the bare interface, ct its complex
+/// cos(theta_t), and the side the ray comes from.
+using AmplitudesOf = std::function<Amplitudes(LD ci, LD eta, C ct, bool leaving)>;
+
+/// A bare dielectric's exact Fresnel amplitudes (ct = i kappa under TIR, the root std::sqrt
+/// gives); T's power weighted by ct/(eta ci).
+Amplitudes dielectric(LD ci, LD eta, C ct, bool) {
+  Amplitudes a{(eta * ci - ct) / (eta * ci + ct), (ci - eta * ct) / (ci + eta * ct),
+               2 * eta * ci / (eta * ci + ct), 2 * eta * ci / (ci + eta * ct)};
+  if (ct.imag() == 0) a.power = ct.real() / (eta * ci);
+  return a;
+}
+
 /// The field Ex x + Ey y of the incident ray (its frame), split into s and p, each multiplied by
-/// its Fresnel amplitude (ct = i kappa under TIR, the root std::sqrt gives), recombined in the
-/// outgoing rays' s/p axes and projected on their frames; T's power weighted by ct/(eta ci).
-Expected jones(V i, V n, LD eta1, LD eta2, C ex, C ey) {
+/// its amplitude, recombined in the outgoing rays' s/p axes and projected on their frames; T
+/// leaves in the bare interface's direction.
+Expected jones(V i, V n, LD eta1, LD eta2, C ex, C ey,
+               const AmplitudesOf& amplitudes = dielectric) {
   const V d = unit(i);
   const bool leaving = dot(d, n) > 0;
   const V nn = leaving ? LD(-1) * n : n;
@@ -173,17 +195,16 @@ Expected jones(V i, V n, LD eta1, LD eta2, C ex, C ey) {
   s = dot(s, s) <= 1e-30L ? x_in : unit(s);
   const C es = dot(e, s), ep = dot(e, cross(d, s));
   const C ct = std::sqrt(C(1 - eta * eta * (1 - ci * ci)));
-  const C rs = (eta * ci - ct) / (eta * ci + ct), rp = (ci - eta * ct) / (ci + eta * ct);
-  const C ts = 2 * eta * ci / (eta * ci + ct), tp = 2 * eta * ci / (ci + eta * ct);
+  const Amplitudes a = amplitudes(ci, eta, ct, leaving);
   Expected x{};
   const V dr = d + (2 * ci) * nn, xr = reference_x(dr);
-  const Field er = (rs * es) * s + (rp * ep) * cross(dr, s);
+  const Field er = (a.rs * es) * s + (a.rp * ep) * cross(dr, s);
   x.r = stokes(dot(er, xr), dot(er, cross(dr, xr)));
-  if (ct.imag() == 0) {
+  if (a.power > 0) {
     const V dt = unit(eta * d + (eta * ci - ct.real()) * nn), xt = reference_x(dt);
-    const Field et = (ts * es) * s + (tp * ep) * cross(dt, s);
+    const Field et = (a.ts * es) * s + (a.tp * ep) * cross(dt, s);
     x.t = stokes(dot(et, xt), dot(et, cross(dt, xt)));
-    for (LD& v : x.t) v *= ct.real() / (eta * ci);
+    for (LD& v : x.t) v *= a.power;
   }
   return x;
 }
@@ -227,6 +248,105 @@ V as_v(const std::vector<double>& v, std::size_t k) {
   return {LD(Real(v[3 * k])), LD(Real(v[3 * k + 1])), LD(Real(v[3 * k + 2]))};
 }
 
+// ---- Conductors and coatings: their complex amplitudes ----
+
+constexpr LD kPi = std::numbers::pi_v<LD>;
+
+/// Glass (1.5) over the catalogue's gold, evaluated at the d line (the scene has no wavelength).
+scene::Scene gold_scene() {
+  return scene::Builder("glass-gold")
+      .material("glass", kGlass)
+      .interface("mirror", "glass", "gold")
+      .output("status")
+      .output("reflectance")
+      .output("stokes_reflected_s0")
+      .output("stokes_reflected_s1")
+      .output("stokes_reflected_s2")
+      .output("stokes_reflected_s3")
+      .output("stokes_transmitted_s0")
+      .output("stokes_transmitted_s1")
+      .output("stokes_transmitted_s2")
+      .output("stokes_transmitted_s3")
+      .build();
+}
+materials::ComplexIndex gold_index() {
+  return gold_scene().material("gold").complex_index(materials::d_line_nm);
+}
+
+/// A conductor n + ik under a dielectric n1: the dielectric's formulas with the complex ratio
+/// eta = n1/(n + ik) and cos(theta_t) = eta u, u = sqrt(((n + ik)/n1)^2 - sin^2) with Im u >= 0
+/// (the wave decays into the metal; the principal root). No T.
+AmplitudesOf conductor(LD n1, LD n, LD k) {
+  return [=](LD ci, LD, C, bool) {
+    const C rel = C(n, k) / n1, eta = LD(1) / rel;
+    const C ct = eta * std::sqrt(rel * rel - C(1 - ci * ci));
+    return Amplitudes{(eta * ci - ct) / (eta * ci + ct), (ci - eta * ct) / (ci + eta * ct), 0, 0,
+                      0};
+  };
+}
+
+struct FilmLayer {
+  LD n, nm;
+};
+/// Outside (index 1.5) | a 1.2 layer (80 nm) | a 2.1 layer (60 nm) | inside 1.7: from outside,
+/// past 46.8 degrees the 1.2 layer is evanescent and the light tunnels through it (frustrated
+/// TIR); from inside, past 61.9 degrees the outside is evanescent (TIR).
+constexpr double kFilmOut = 1.5, kFilmIn = 1.7;
+const std::vector<FilmLayer> kThick = {{1.2, 80}, {2.1, 60}};
+const std::vector<FilmLayer> kZero = {{1.2, 0}, {2.1, 0}};
+
+scene::Scene coated_scene(const std::vector<FilmLayer>& layers) {
+  scene::Builder b(layers[0].nm > 0 ? "coated" : "coated, zero thickness");
+  b.material("outside", kFilmOut).material("inside", kFilmIn);
+  std::vector<scene::Layer> coating;
+  for (std::size_t j = 0; j < layers.size(); ++j) {
+    b.material("layer" + std::to_string(j), double(layers[j].n));
+    coating.push_back({"layer" + std::to_string(j), double(layers[j].nm)});
+  }
+  b.interface("coated", "outside", "inside", coating).output("status").output("reflectance");
+  for (const auto& row : output_table)
+    if (std::string_view(row.name).starts_with("stokes_")) b.output(std::string(row.name));
+  return b.build();
+}
+
+/// The coated interface by the characteristic matrix in complex long double (Macleod,
+/// "Thin-Film Optical Filters", ch. 2: every layer [[cos d, i sin d/y], [i y sin d, cos d]],
+/// B = m11 + m12 y_t, C = m21 + m22 y_t, r = (y0 B - C)/(y0 B + C), t = 2 y0/(y0 B + C), tilted
+/// admittances y_s = n cos, y_p = n/cos). Macleod's r_p is the opposite sign of
+/// polarisation.cl's basis, his t_p that of the tangential field (t_p cos_i/cos_t in total
+/// fields). At the d line, where the scene is evaluated.
+AmplitudesOf film(const std::vector<FilmLayer>& layers) {
+  return [=](LD ci, LD, C, bool leaving) {
+    const LD n0 = leaving ? kFilmIn : kFilmOut, nt = leaving ? kFilmOut : kFilmIn;
+    const LD beta = n0 * n0 * (1 - ci * ci), lambda = materials::d_line_nm;
+    const C gt = std::sqrt(C(nt * nt - beta)), i1(0, 1);  // +i|gt| under TIR: decaying
+    C r[2], t[2];
+    for (int p = 0; p < 2; ++p) {
+      C m11 = 1, m12 = 0, m21 = 0, m22 = 1;
+      for (std::size_t q = 0; q < layers.size(); ++q) {
+        const FilmLayer& l = layers[leaving ? layers.size() - 1 - q : q];
+        const C g = std::sqrt(C(l.n * l.n - beta)), y = p ? l.n * l.n / g : g;
+        const C delta = 2 * kPi * l.nm * g / lambda;
+        const C a = std::cos(delta), b = i1 * std::sin(delta) / y, c = i1 * y * std::sin(delta);
+        const C n11 = m11 * a + m12 * c, n12 = m11 * b + m12 * a, n21 = m21 * a + m22 * c,
+                n22 = m21 * b + m22 * a;
+        m11 = n11, m12 = n12, m21 = n21, m22 = n22;
+      }
+      const C y0 = p ? C(n0 / ci) : C(n0 * ci), yt = p ? nt * nt / gt : gt;
+      const C bb = m11 + m12 * yt, cc = m21 + m22 * yt;
+      r[p] = (y0 * bb - cc) / (y0 * bb + cc);
+      t[p] = LD(2) * y0 / (y0 * bb + cc);
+    }
+    Amplitudes a{r[0], -r[1], 0, 0};
+    if (gt.imag() == 0 && gt.real() > 0) {
+      a.ts = t[0];
+      a.tp = t[1] * ci / (gt.real() / nt);
+      a.power = gt.real() / (n0 * ci);
+    }
+    return a;
+  };
+}
+
 struct Tier {
   Precision precision;
   double jones_error;  // the largest |S_kernel - S_jones| / S0_in the tier achieves
@@ -234,63 +354,91 @@ struct Tier {
 };
 class PolarisationTiers : public ::testing::TestWithParam<Tier> {};
 
+/// The largest deviations of a traced sample from Jones calculus, and of the physics.
+struct Deviations {
+  double jones = 0;                    // max |S_kernel - S_jones| / S0_in
+  double dop = -1;                     // max degree of polarisation - 1
+  double energy = 0;                   // max |S0(R) + S0(T) - S0_in| / S0_in (lossless interfaces)
+  double unpolarised_reflectance = 0;  // max |S0(R) - reflectance| for unpolarised light
+  int no_t = 0, invalid = 0;           // rays of status 1, of status 2
+};
+
+/// Compares every ray of `s` traced by `t` (eta1 outside, eta2 inside) with Jones calculus by
+/// `amplitudes`; rays of status 2 must have both vectors 0, rays of status 1 no T.
+template <class Traced>
+Deviations compare_with_jones(const Traced& t, const Sample& s, LD eta1, LD eta2,
+                              const AmplitudesOf& amplitudes, bool lossless) {
+  using Real = std::decay_t<decltype(t.r(0)[0])>;
+  Deviations w;
+  for (std::size_t k = 0; k < s.rays.size(); ++k) {
+    const V i = as_v<Real>(s.rays.incident, k), n = as_v<Real>(s.rays.normal, k);
+    Expected x{};
+    if (t.status[k] == 2) {
+      ++w.invalid;
+    } else if (s.unpolarised[k]) {
+      // Unpolarised: the mean of two orthogonal states.
+      const Expected a = jones(i, n, eta1, eta2, 1, 0, amplitudes),
+                     b = jones(i, n, eta1, eta2, 0, 1, amplitudes);
+      for (int c = 0; c < 4; ++c) {
+        x.r[c] = (a.r[c] + b.r[c]) / 2;
+        x.t[c] = (a.t[c] + b.t[c]) / 2;
+      }
+    } else {
+      x = jones(i, n, eta1, eta2, s.fields[k].first, s.fields[k].second, amplitudes);
+    }
+    const double s0 = s.rays.stokes[0][k];
+    for (int c = 0; c < 4; ++c)
+      w.jones = std::max({w.jones, double(std::abs(t.r(c)[k] - x.r[c]) / s0),
+                          double(std::abs(t.t(c)[k] - x.t[c]) / s0)});
+    if (t.status[k] == 2) continue;
+    auto dop_excess = [&](auto get) {
+      const double q = get(1), u = get(2), v = get(3), i0 = get(0);
+      return i0 > 0 ? std::sqrt(q * q + u * u + v * v) / i0 - 1 : -1;
+    };
+    w.dop = std::max({w.dop, dop_excess([&](int c) { return double(t.r(c)[k]); }),
+                      dop_excess([&](int c) { return double(t.t(c)[k]); })});
+    // A lossless interface: S0 of R and of T add up to S0 in; R's S0 is the unpolarised
+    // reflectance for unpolarised light.
+    if (lossless)
+      w.energy = std::max(w.energy, std::abs(double(t.r(0)[k]) + double(t.t(0)[k]) - s0) / s0);
+    if (s.unpolarised[k] && !t.values.reflectance.empty())
+      w.unpolarised_reflectance = std::max(
+          w.unpolarised_reflectance, std::abs(double(t.r(0)[k]) - double(t.values.reflectance[k])));
+    if (t.status[k] == 1) {
+      ++w.no_t;
+      for (int c = 0; c < 4; ++c) EXPECT_EQ(t.t(c)[k], 0) << "no T under status 1, ray " << k;
+    }
+  }
+  return w;
+}
+
+/// Traces `s` with `tracer` in the tier's storage type and compares it (compare_with_jones).
+Deviations trace_and_compare(SceneTracer& tracer, Precision p, const Sample& s, LD eta1, LD eta2,
+                             const AmplitudesOf& amplitudes, bool lossless) {
+  if (stores_double(p))
+    return compare_with_jones(trace<double>(tracer, s.rays), s, eta1, eta2, amplitudes, lossless);
+  return compare_with_jones(trace<float>(tracer, s.rays), s, eta1, eta2, amplitudes, lossless);
+}
+
+void record(const Deviations& w) {
+  ::testing::Test::RecordProperty("max_error", scientific(w.jones));
+  ::testing::Test::RecordProperty("dop_excess", scientific(w.dop));
+  ::testing::Test::RecordProperty("energy_error", scientific(w.energy));
+}
+
 TEST_P(PolarisationTiers, MuellerMatricesMatchJonesCalculusAndKeepThePhysics) {
   const Tier tier = GetParam();
   if (needs_fp64(tier.precision) && !engine().device().fp64) GTEST_SKIP() << "no fp64";
   TraceOptions options;
   options.precision = tier.precision;
   SceneTracer tracer(engine(), glass_scene(true), options);
-  const Sample s = sample(test_seed(1616));
-  double worst = 0, excess = -1, energy = 0;
-  int tir = 0;
-  auto check = [&](const auto& t, auto zero) {
-    using Real = decltype(zero);
-    for (std::size_t k = 0; k < s.rays.size(); ++k) {
-      const V i = as_v<Real>(s.rays.incident, k), n = as_v<Real>(s.rays.normal, k);
-      Expected x;
-      if (s.unpolarised[k]) {
-        // Unpolarised: the mean of two orthogonal states.
-        const Expected a = jones(i, n, 1, kGlass, 1, 0), b = jones(i, n, 1, kGlass, 0, 1);
-        for (int c = 0; c < 4; ++c) {
-          x.r[c] = (a.r[c] + b.r[c]) / 2;
-          x.t[c] = (a.t[c] + b.t[c]) / 2;
-        }
-      } else {
-        x = jones(i, n, 1, kGlass, s.fields[k].first, s.fields[k].second);
-      }
-      const double s0 = s.rays.stokes[0][k];
-      for (int c = 0; c < 4; ++c) {
-        worst = std::max({worst, double(std::abs(t.r(c)[k] - x.r[c]) / s0),
-                          double(std::abs(t.t(c)[k] - x.t[c]) / s0)});
-      }
-      auto dop_excess = [&](auto get) {
-        const double q = get(1), u = get(2), v = get(3), i0 = get(0);
-        return i0 > 0 ? std::sqrt(q * q + u * u + v * v) / i0 - 1 : -1;
-      };
-      excess = std::max({excess, dop_excess([&](int c) { return double(t.r(c)[k]); }),
-                         dop_excess([&](int c) { return double(t.t(c)[k]); })});
-      // A lossless interface: S0 of R and of T add up to S0 in; R's S0 is the unpolarised
-      // reflectance for unpolarised light.
-      energy = std::max(energy, std::abs(double(t.r(0)[k]) + double(t.t(0)[k]) - s0) / s0);
-      if (s.unpolarised[k])
-        energy = std::max(energy, std::abs(double(t.r(0)[k]) - double(t.values.reflectance[k])));
-      if (t.status[k] == 1) {
-        ++tir;
-        for (int c = 0; c < 4; ++c) EXPECT_EQ(t.t(c)[k], 0) << "no T under TIR, ray " << k;
-      }
-    }
-  };
-  if (stores_double(tier.precision))
-    check(trace<double>(tracer, s.rays), 0.0);
-  else
-    check(trace<float>(tracer, s.rays), 0.0f);
-  EXPECT_GT(tir, 800) << "the sample must reach past the critical angle";
-  EXPECT_LE(worst, tier.jones_error);
-  EXPECT_LE(excess, tier.dop_excess);
-  EXPECT_LE(energy, tier.jones_error);
-  RecordProperty("max_error", scientific(worst));
-  RecordProperty("dop_excess", scientific(excess));
-  RecordProperty("energy_error", scientific(energy));
+  const Deviations w = trace_and_compare(tracer, tier.precision, sample(test_seed(1616)), 1, kGlass,
+                                         dielectric, true);
+  EXPECT_GT(w.no_t, 800) << "the sample must reach past the critical angle";
+  EXPECT_LE(w.jones, tier.jones_error);
+  EXPECT_LE(w.dop, tier.dop_excess);
+  EXPECT_LE(std::max(w.energy, w.unpolarised_reflectance), tier.jones_error);
+  record(w);
 }
 
 INSTANTIATE_TEST_SUITE_P(Polarisation, PolarisationTiers,
@@ -356,28 +504,34 @@ void expect_same(const std::vector<Real>& a, const std::vector<Real>& b, const c
 
 TEST(Polarisation, SpecialisedKernelIsBitIdenticalToEverythingOn) {
   const Sample s = sample(test_seed(16));
-  for (Precision p : {Precision::float32, Precision::float64})
-    for (int lanes : {1, 16}) {
-      if (needs_fp64(p) && !engine().device().fp64) continue;
-      SCOPED_TRACE(std::string(to_string(p)) + " x" + std::to_string(lanes));
-      TraceOptions options;
-      options.precision = p;
-      options.rays_per_item = lanes;
-      SceneTracer special(engine(), glass_scene(false), options);
-      SceneTracer all = SceneTracer::everything_on(engine(), glass_scene(false), options);
-      EXPECT_TRUE(all.config().polarisation);
-      EXPECT_NE(special.config().key(), all.config().key());
-      auto compare = [&](const auto& a, const auto& b) {
-        for (int c = 0; c < 4; ++c) {
-          expect_same(a.r(c), b.r(c), "stokes_reflected");
-          expect_same(a.t(c), b.t(c), "stokes_transmitted");
-        }
-      };
-      if (p == Precision::float64)
-        compare(trace<double>(special, s.rays), trace<double>(all, s.rays));
-      else
-        compare(trace<float>(special, s.rays), trace<float>(all, s.rays));
-    }
+  // A bare dielectric (whose arithmetic the everything-on kernel must keep bit for bit), a
+  // conductor and a coated interface (whose amplitudes replace the dielectric's lane by lane).
+  // The dielectric in every tier and width; the others in float x16 (its tail is one-ray
+  // code: 3602 rays) and double x1, which between them run every path.
+  for (const scene::Scene& sc : {glass_scene(false), gold_scene(), coated_scene(kThick)})
+    for (Precision p : {Precision::float32, Precision::float64})
+      for (int lanes : {1, 16}) {
+        if (needs_fp64(p) && !engine().device().fp64) continue;
+        if (sc.source != "vacuum-glass" && (p == Precision::float32) != (lanes == 16)) continue;
+        SCOPED_TRACE(sc.source + " " + std::string(to_string(p)) + " x" + std::to_string(lanes));
+        TraceOptions options;
+        options.precision = p;
+        options.rays_per_item = lanes;
+        SceneTracer special(engine(), sc, options);
+        SceneTracer all = SceneTracer::everything_on(engine(), sc, options);
+        EXPECT_TRUE(all.config().polarisation);
+        EXPECT_NE(special.config().key(), all.config().key());
+        auto compare = [&](const auto& a, const auto& b) {
+          for (int c = 0; c < 4; ++c) {
+            expect_same(a.r(c), b.r(c), "stokes_reflected");
+            expect_same(a.t(c), b.t(c), "stokes_transmitted");
+          }
+        };
+        if (p == Precision::float64)
+          compare(trace<double>(special, s.rays), trace<double>(all, s.rays));
+        else
+          compare(trace<float>(special, s.rays), trace<float>(all, s.rays));
+      }
 }
 
 TEST(Polarisation, NoPolarisationNoCode) {
@@ -394,6 +548,172 @@ TEST(Polarisation, NoPolarisationNoCode) {
             std::string::npos);
 }
 
+struct EffectTier {
+  Precision precision;
+  double conductor_error, coated_error;  // max |S_kernel - S_jones| / S0_in achieved
+  double dop_excess, energy_error;
+};
+class PolarisationEffectTiers : public ::testing::TestWithParam<EffectTier> {};
+
+TEST_P(PolarisationEffectTiers, ConductorMatchesJonesCalculus) {
+  const EffectTier tier = GetParam();
+  if (needs_fp64(tier.precision) && !engine().device().fp64) GTEST_SKIP() << "no fp64";
+  TraceOptions options;
+  options.precision = tier.precision;
+  SceneTracer tracer(engine(), gold_scene(), options);
+  const materials::ComplexIndex gold = gold_index();
+  const Deviations w = trace_and_compare(tracer, tier.precision, sample(test_seed(1617)), kGlass, 1,
+                                         conductor(kGlass, gold.n, gold.k), false);
+  // From the glass every ray is reflected (status 1); from inside the metal it is invalid.
+  EXPECT_EQ(w.no_t, 1800);
+  EXPECT_EQ(w.invalid, 1802);
+  EXPECT_LE(w.jones, tier.conductor_error);
+  EXPECT_LE(w.dop, tier.dop_excess);
+  EXPECT_LE(w.unpolarised_reflectance, tier.conductor_error);
+  record(w);
+}
+
+TEST_P(PolarisationEffectTiers, CoatingMatchesJonesCalculusAndIsLossless) {
+  const EffectTier tier = GetParam();
+  if (needs_fp64(tier.precision) && !engine().device().fp64) GTEST_SKIP() << "no fp64";
+  TraceOptions options;
+  options.precision = tier.precision;
+  SceneTracer tracer(engine(), coated_scene(kThick), options);
+  const Deviations w = trace_and_compare(tracer, tier.precision, sample(test_seed(1618)), kFilmOut,
+                                         kFilmIn, film(kThick), true);
+  EXPECT_GT(w.no_t, 500) << "the sample must reach past the critical angle from inside";
+  EXPECT_EQ(w.invalid, 0);
+  EXPECT_LE(w.jones, tier.coated_error);
+  EXPECT_LE(w.dop, tier.dop_excess);
+  EXPECT_LE(w.energy, tier.energy_error);
+  EXPECT_LE(w.unpolarised_reflectance, tier.energy_error);
+  record(w);
+}
+
+INSTANTIATE_TEST_SUITE_P(Polarisation, PolarisationEffectTiers,
+                         // Measured (seeds 1617, 1618): float 6.7e-7 (gold) and 3.5e-6 (the
+                         // coating, near the critical angles as for the bare interface) against
+                         // Jones calculus, degree of polarisation 1 + 7.5e-7, energy 3.7e-7;
+                         // double 2.2e-15 and 1.29e-14, 1 + 1.1e-15, 6.8e-16.
+                         ::testing::Values(EffectTier{Precision::float32, 1e-6, 5e-6, 1e-6, 5e-7},
+                                           EffectTier{Precision::float64, 3e-15, 2e-14, 2e-15,
+                                                      1e-15}),
+                         [](const ::testing::TestParamInfo<EffectTier>& p) {
+                           std::string s(to_string(p.param.precision));
+                           for (char& c : s)
+                             if (c == '-') c = '_';
+                           return s;
+                         });
+
+TEST(Polarisation, ConductorAtNormalIncidence) {
+  // R = ((n - n1)^2 + k^2)/((n + n1)^2 + k^2) for every state; r_p = -r_s in this basis, so a
+  // polarised state stays fully polarised and its circular part changes hand (S3 -> -R S3).
+  const materials::ComplexIndex gold = gold_index();
+  const double r = (std::pow(gold.n - kGlass, 2) + gold.k * gold.k) /
+                   (std::pow(gold.n + kGlass, 2) + gold.k * gold.k);
+  for (Precision p : {Precision::float32, Precision::float64}) {
+    if (needs_fp64(p) && !engine().device().fp64) continue;
+    TraceOptions options;
+    options.precision = p;
+    SceneTracer tracer(engine(), gold_scene(), options);
+    Rays rays;
+    rays.add({0, 0, -1}, {0, 0, 1}, {1, 0, 0, 0});
+    rays.add({0, 0, -1}, {0, 0, 1}, {1, 0.6, 0, 0.8});
+    const double tol = p == Precision::float64 ? 1e-15 : 3e-7;
+    auto check = [&](const auto& t) {
+      for (int k = 0; k < 2; ++k) {
+        EXPECT_NEAR(t.r(0)[k], r, tol) << to_string(p);
+        for (int c = 0; c < 4; ++c) EXPECT_EQ(t.t(c)[k], 0);
+      }
+      EXPECT_NEAR(t.r(1)[0], 0, tol);
+      EXPECT_NEAR(t.r(3)[1], -0.8 * r, tol);
+      const double dop = std::hypot(t.r(1)[1], t.r(2)[1], t.r(3)[1]) / t.r(0)[1];
+      EXPECT_NEAR(dop, 1, tol);
+      EXPECT_NEAR(std::hypot(t.r(1)[1], t.r(2)[1]), 0.6 * r, tol);
+    };
+    if (p == Precision::float64)
+      check(trace<double>(tracer, rays));
+    else
+      check(trace<float>(tracer, rays));
+  }
+}
+
+TEST(Polarisation, ConductorAtItsPrincipalAngleMakesLinearLightCircular) {
+  // At the principal angle the phase of r_p/r_s is 90 degrees: Re(r_s* r_p) = 0, so linear
+  // light at 45 degrees to the plane of incidence (S2 = 1: in the plane N = z, d in x-z, the
+  // ray's x axis lies in the plane of incidence) comes back with S2 = 0, all of its polarised part
+  // in S1 and S3. Found here by bisection in long double on the same amplitudes.
+  const materials::ComplexIndex gold = gold_index();
+  const AmplitudesOf a = conductor(kGlass, gold.n, gold.k);
+  auto cross_re = [&](LD th) {
+    const Amplitudes x = a(std::cos(th), 0, 0, false);
+    return (std::conj(x.rs) * x.rp).real();
+  };
+  LD lo = 0, hi = kPi / 2;
+  for (int k = 0; k < 200; ++k) {
+    const LD mid = (lo + hi) / 2;
+    (cross_re(mid) < 0 ? lo : hi) = mid;
+  }
+  const double principal = double(lo);
+  RecordProperty("principal_angle_deg", scientific(principal * 180 / std::numbers::pi));
+  for (Precision p : {Precision::float32, Precision::float64}) {
+    if (needs_fp64(p) && !engine().device().fp64) continue;
+    TraceOptions options;
+    options.precision = p;
+    SceneTracer tracer(engine(), gold_scene(), options);
+    Rays rays;
+    for (double th : {principal, principal - 0.05, principal + 0.05})
+      rays.add({std::sin(th), 0, -std::cos(th)}, {0, 0, 1}, {1, 0, 1, 0});
+    const double tol = p == Precision::float64 ? 1e-15 : 3e-7;
+    auto check = [&](const auto& t) {
+      EXPECT_NEAR(t.r(2)[0] / t.r(0)[0], 0, tol) << to_string(p);
+      // 0.05 rad away the phase is off 90 degrees by enough to show in S2.
+      EXPECT_GT(std::abs(t.r(2)[1] / t.r(0)[1]), 1e-3);
+      EXPECT_GT(std::abs(t.r(2)[2] / t.r(0)[2]), 1e-3);
+      EXPECT_NEAR(std::hypot(t.r(1)[0], t.r(3)[0]) / t.r(0)[0], 1, tol) << "fully polarised";
+    };
+    if (p == Precision::float64)
+      check(trace<double>(tracer, rays));
+    else
+      check(trace<float>(tracer, rays));
+  }
+}
+
+TEST(Polarisation, ZeroThicknessFilmEqualsTheBareInterface) {
+  const Sample s = sample(test_seed(1619));
+  scene::Builder b("bare");
+  b.material("outside", kFilmOut)
+      .material("inside", kFilmIn)
+      .interface("bare", "outside", "inside");
+  b.output("status");
+  for (const auto& row : output_table)
+    if (std::string_view(row.name).starts_with("stokes_")) b.output(std::string(row.name));
+  const scene::Scene bare = b.build();
+  for (Precision p : {Precision::float32, Precision::float64}) {
+    if (needs_fp64(p) && !engine().device().fp64) continue;
+    TraceOptions options;
+    options.precision = p;
+    SceneTracer coated(engine(), coated_scene(kZero), options), plain(engine(), bare, options);
+    double worst = 0;
+    auto compare = [&](const auto& a, const auto& b) {
+      for (std::size_t k = 0; k < s.rays.size(); ++k) {
+        ASSERT_EQ(a.status[k], b.status[k]) << "ray " << k;
+        for (int c = 0; c < 4; ++c)
+          worst = std::max({worst, double(std::abs(a.r(c)[k] - b.r(c)[k])),
+                            double(std::abs(a.t(c)[k] - b.t(c)[k]))});
+      }
+    };
+    if (p == Precision::float64)
+      compare(trace<double>(coated, s.rays), trace<double>(plain, s.rays));
+    else
+      compare(trace<float>(coated, s.rays), trace<float>(plain, s.rays));
+    RecordProperty(std::string("max_difference_") + std::string(to_string(p)), scientific(worst));
+    // Measured: float 1.43e-5, double 1.2e-14: the bare interface's own rounding near the
+    // critical angle (PolarisationTiers), not a difference of the physics.
+    EXPECT_LE(worst, p == Precision::float64 ? 2e-14 : 2e-5) << to_string(p);
+  }
+}
+
 TEST(Polarisation, ExplainSaysWhyAndErrorsNameWhatIsMissing) {
   const effects::Explained x = effects::analyse(glass_scene(false));
   EXPECT_TRUE(x.effects.polarisation);
@@ -402,18 +722,11 @@ TEST(Polarisation, ExplainSaysWhyAndErrorsNameWhatIsMissing) {
   const effects::Explained none = effects::analyse(
       scene::Builder("glass").interface("a", "air", "N-BK7").output("status").build());
   EXPECT_FALSE(none.effects.polarisation);
-  // Conductors and coatings have complex amplitudes the Mueller matrices here do not carry.
-  try {
-    (void)scene::Builder("gold")
-        .interface("mirror", "vacuum", "gold")
-        .output("stokes_reflected_s0")
-        .build();
-    ADD_FAILURE() << "a conductor with a Stokes output was accepted";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("bare dielectric interfaces; this one is a conductor"),
-              std::string::npos)
-        << e.what();
-  }
+  // Conductors and coatings carry their complex amplitudes: explained, not refused.
+  const effects::Explained gold = effects::analyse(gold_scene());
+  EXPECT_TRUE(gold.effects.polarisation && gold.effects.conductor);
+  EXPECT_NE(gold.reason("polarisation").find("a conductor's for n + ik"), std::string::npos);
+  EXPECT_TRUE(effects::analyse(coated_scene(kThick)).effects.film);
   // Missing Stokes inputs are named.
   SceneTracer tracer(engine(), glass_scene(false));
   Rays rays;
