@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -106,6 +109,18 @@ std::string list_of(const std::vector<Elem>& accepted) {
                                                 : ", ") +
          std::string(info(accepted[i]).name);
   return s;
+}
+
+/// v in the fewest digits that read back as it ("nan", "inf", "-inf" as such).
+std::string shortest(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.17g", v);
+  for (int digits = 1; digits < 17; ++digits) {
+    char shorter[32];
+    std::snprintf(shorter, sizeof shorter, "%.*g", digits, v);
+    if (std::strtod(shorter, nullptr) == v) return shorter;
+  }
+  return text;
 }
 
 std::string where(const std::string& file, const char* flag) {
@@ -430,6 +445,21 @@ std::vector<double> read_stokes(const std::string& file) {
   for (std::size_t k = 0; k < s.size(); ++k)
     visit(l, k, [&](auto v) { s[k] = static_cast<double>(v); });
   return s;
+}
+
+std::vector<double> read_path_lengths(const std::string& file) {
+  const Loaded l = load(file, "--path-length", {Elem::float32, Elem::float64});
+  require_1d(l, file, "--path-length");
+  std::vector<double> mm(l.elements());
+  for (std::size_t k = 0; k < mm.size(); ++k) {
+    visit(l, k, [&](auto v) { mm[k] = static_cast<double>(v); });
+    // A length through the medium: exp(-alpha d) of a negative or non-finite d is no
+    // transmittance, so the file is refused rather than traced into nonsense.
+    if (!std::isfinite(mm[k]) || mm[k] < 0)
+      throw UsageError(where(file, "--path-length") + ": element " + std::to_string(k) + " is " +
+                       shortest(mm[k]) + ": path lengths are finite and >= 0 (mm)");
+  }
+  return mm;
 }
 
 std::vector<std::int64_t> read_interfaces(const std::string& file) {

@@ -56,4 +56,9 @@ std::vector<std::int64_t> read_interfaces(const std::string& file);
 /// row-major: S0, S1, S2, S3 of ray 0, then ray 1, ...
 std::vector<double> read_stokes(const std::string& file);
 
+/// --path-length: (n,) float32 or float64 .npy, each ray's path (mm) through the medium it
+/// enters (Beer-Lambert, the transmittance output); refuses a non-finite or negative value,
+/// naming its element.
+std::vector<double> read_path_lengths(const std::string& file);
+
 }  // namespace refract::cli::inputs

@@ -196,6 +196,11 @@ void add_trace_command(CLI::App& app) {
                       "(n, 4) float32 or float64 .npy: each ray's Stokes vector S0..S3 in its own "
                       "frame (required where the scene lists a stokes_* output)")
           ->type_name("S.npy");
+  CLI::Option* path_length =
+      sub->add_option("--path-length", args->path_length_file,
+                      "(n,) float32 or float64 .npy: each ray's path in mm through the medium it "
+                      "enters, finite and >= 0 (required where the scene lists transmittance)")
+          ->type_name("D.npy");
   CLI::Option* fresnel =
       sub->add_option("--fresnel", args->fresnel,
                       "Fresnel equations for the reflectances: exact (default) or schlick")
@@ -260,6 +265,7 @@ void add_trace_command(CLI::App& app) {
     args->has_outputs = outputs->count() > 0;
     args->has_layout = layout->count() > 0;
     args->has_stokes = stokes->count() > 0;
+    args->has_path_length = path_length->count() > 0;
     run_subcommand([&] { return run_trace(*args); });
   });
 }

@@ -765,6 +765,7 @@ std::vector<fs::path> input_files(const TraceArgs& args) {
                                     {args.has_wavelength, args.wavelength_file},
                                     {args.has_interface, args.interface_file},
                                     {args.has_stokes, args.stokes_file},
+                                    {args.has_path_length, args.path_length_file},
                                     {args.has_scene, args.scene_file}})
     if (given) files.push_back(fs::absolute(file));
   return files;
@@ -901,6 +902,17 @@ std::string inputs_line(const TraceArgs& args, const RaySource& source, Layout l
   return line;
 }
 
+/// What status 1 counts in this scene (docs/scenes.md, "Outputs": no transmitted ray), from
+/// total internal reflection at a dielectric interface or a conductor's mirror reflection.
+std::string no_transmission_words(const scene::Scene& s) {
+  bool metal = false, dielectric = false;
+  for (const auto& f : s.interfaces)
+    (s.material(f.inside).is_conductor() ? metal : dielectric) = true;
+  if (!metal) return "total internal reflection";
+  if (!dielectric) return "reflected by a conductor (no transmitted ray)";
+  return "no transmitted ray (total internal reflection or reflected by a conductor)";
+}
+
 void print_summary(std::ostream& out, const nlohmann::json& j, const Sanity& s,
                    const SceneTracer& tracer, double unit_roundoff, const std::string& inputs) {
   auto figure = [&](const char* key, const std::string& why) -> std::string {
@@ -934,8 +946,8 @@ void print_summary(std::ostream& out, const nlohmann::json& j, const Sanity& s,
       << ", precision: " << j["precision"].get<std::string>() << ", indices: " << indices << '\n'
       << "outputs:    " << outputs << '\n';
   if (s.refracted)
-    out << "status:     " << *s.refracted << " refracted, " << *s.total_internal_reflection
-        << " total internal reflection, " << *s.invalid_input << " invalid input\n";
+    out << "status:     " << *s.refracted << " refracted, " << *s.total_internal_reflection << " "
+        << no_transmission_words(tracer.scene()) << ", " << *s.invalid_input << " invalid input\n";
   else
     out << "status:     n/a (" << s.why_no_figures << ")\n";
   const double first = j["trace_seconds"].get<double>();
@@ -1010,6 +1022,10 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
   const std::vector<double> stokes_in =
       args.has_stokes ? inputs::read_stokes(args.stokes_file) : std::vector<double>{};
   if (args.has_stokes) same_count(stokes_in.size() / 4, "--stokes", args.stokes_file);
+  const std::vector<double> path_in = args.has_path_length
+                                          ? inputs::read_path_lengths(args.path_length_file)
+                                          : std::vector<double>{};
+  if (args.has_path_length) same_count(path_in.size(), "--path-length", args.path_length_file);
 
   const scene::Scene s = media ? built_scene(args, media->first, media->second, w,
                                              args.has_outputs ? listed : default_outputs())
@@ -1057,6 +1073,11 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
                          ? "--stokes " + args.stokes_file + ": scene '" + s.source +
                                "' lists no stokes_* output"
                          : "--stokes S.npy is required: " + analysis.reason("polarisation"));
+  if (args.has_path_length != analysis.effects.absorption)
+    throw UsageError(args.has_path_length
+                         ? "--path-length " + args.path_length_file + ": scene '" + s.source +
+                               "' lists no transmittance output"
+                         : "--path-length D.npy is required: " + analysis.reason("absorption"));
   // The output directory is locked and its fresh temporary made before the device is opened: a
   // second writer of DIR, or a DIR that cannot be replaced, fails before any work.
   io::OutputTransaction transaction;
@@ -1117,6 +1138,8 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
     batch.stokes_s2 = stokes[2];
     batch.stokes_s3 = stokes[3];
   }
+  const std::vector<Real> path_length(path_in.begin(), path_in.end());
+  if (args.has_path_length) batch.path_length = path_length;
   for (const auto& row : output_table) {
     if (!r.wanted.has(row.id)) continue;
     if (row.kind == ElementKind::byte) {

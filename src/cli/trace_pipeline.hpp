@@ -32,12 +32,12 @@ struct TraceArgs {
   std::string layout;  ///< --layout; empty: the input files' own.
   // The scene flags.
   std::string scene_file, material1, material2, wavelength_file, interface_file, fresnel, outputs,
-      stokes_file;
+      stokes_file, path_length_file;
   // Which of the optional flags were given (filled in after parsing).
   bool has_incident = false, has_generate = false, has_out = false, has_eta1 = false,
        has_eta2 = false, has_scene = false, has_material1 = false, has_material2 = false,
        has_wavelength = false, has_interface = false, has_fresnel = false, has_outputs = false,
-       has_layout = false, has_stokes = false;
+       has_layout = false, has_stokes = false, has_path_length = false;
 
   /// Whether a scene flag was given. Only then are the scene and its effects printed to stderr
   /// (unless --quiet): the plain trace of --eta1/--eta2 (T, R and the status) goes through a

@@ -9,6 +9,7 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <spawn.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -570,6 +571,133 @@ TEST_F(CliSceneTrace, FailedCommitLeavesNoOutputs) {
   EXPECT_FALSE(fs::exists(out));
   for (const auto& e : fs::directory_iterator(work_))
     EXPECT_EQ(e.path().filename().string().find(".refract-new-"), std::string::npos) << e.path();
+}
+
+// ---- Effects' inputs and the summary's words ----
+
+TEST_F(CliSceneTrace, PathLengthsGiveAnAbsorbingScenesTransmittance) {
+  // The sample's tinted glass in dyed water: each ray's path length (mm) through the medium it
+  // enters, the same transmittance as the SceneTracer's on the same inputs, bit for bit.
+  const fs::path file = sample_path("absorbing_glass.json");
+  const scene::Scene s = scene::parse_file(file);
+  const SceneInputs in = scene_inputs(s, 60, 31);
+  const std::size_t n = in.count();
+  std::vector<float> d(n);
+  for (std::size_t k = 0; k < n; ++k) d[k] = 2.5f * float(k % 7);
+  write_npy(work_ / "W.npy", {n}, in.wavelength);
+  write_npy(work_ / "D.npy", {n}, d);
+  const fs::path out = work_ / "out";
+  const CliResult r = trace({"--scene", file.string(), "--wavelength", (work_ / "W.npy").string(),
+                             "--path-length", (work_ / "D.npy").string()},
+                            in, out);
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  SceneTracer tracer(engine(), s);
+  std::vector<float> t(3 * n), tau(n, -1);
+  std::vector<std::uint8_t> st(n);
+  refract::SceneRays<float> rays;
+  rays.incident = in.incident;
+  rays.normal = in.normal;
+  rays.wavelength_nm = in.wavelength;
+  rays.path_length_mm = d;
+  refract::SceneResults<float> res;
+  res.transmitted = t;
+  res.transmittance = tau;
+  res.status = st;
+  tracer.trace(rays, res);
+  expect_npy_equals(out / "transmittance.npy", {n}, tau);
+  expect_npy_equals(out / "status.npy", {n}, st);
+  // The glass absorbs 0.05/mm: a 15 mm path into it keeps exp(-0.75).
+  bool seen = false;
+  for (std::size_t k = 0; k < n; ++k)
+    if (st[k] == 0 && d[k] == 15.0f &&
+        in.incident[3 * k] * in.normal[3 * k] + in.incident[3 * k + 1] * in.normal[3 * k + 1] +
+                in.incident[3 * k + 2] * in.normal[3 * k + 2] <
+            0) {
+      EXPECT_NEAR(tau[k], std::exp(-0.75), 1e-6) << "ray " << k;
+      seen = true;
+    }
+  EXPECT_TRUE(seen);
+}
+
+TEST_F(CliSceneTrace, PathLengthsAreCheckedLikeTheOtherPerRayInputs) {
+  const fs::path file = sample_path("absorbing_glass.json");
+  const SceneInputs in = scene_inputs(scene::parse_file(file), 10, 32);
+  const std::size_t n = in.count();
+  write_npy(work_ / "W.npy", {n}, in.wavelength);
+  const std::vector<std::string> scene_args = {"--scene", file.string(), "--wavelength",
+                                               (work_ / "W.npy").string()};
+  auto refused = [&](const std::vector<std::string>& extra, const std::string& message,
+                     const std::vector<std::string>& scene = {}) {
+    std::vector<std::string> a = scene.empty() ? scene_args : scene;
+    a.insert(a.end(), extra.begin(), extra.end());
+    const fs::path out = work_ / ("out" + std::to_string(runs_));
+    const CliResult r = trace(a, in, out);
+    EXPECT_EQ(r.exit_code, 2) << describe(r);
+    EXPECT_TRUE(contains(r.err, message)) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << "nothing written";
+  };
+  const std::string d = (work_ / "D.npy").string();
+  refused({}, "--path-length D.npy is required: ");
+  write_npy(work_ / "D.npy", {n}, std::vector<std::int32_t>(n, 1));
+  refused({"--path-length", d}, d + " (--path-length): dtype int32; --path-length reads float32");
+  write_npy(work_ / "D.npy", {n / 2, 2}, std::vector<float>(n, 1));
+  refused({"--path-length", d},
+          d + " (--path-length): shape (" + std::to_string(n / 2) + ", 2) is not (n,)");
+  write_npy(work_ / "D.npy", {n - 1}, std::vector<float>(n - 1, 1));
+  refused({"--path-length", d}, "--path-length " + d + " holds " + std::to_string(n - 1) +
+                                    " values but there are " + std::to_string(n) + " rays");
+  std::vector<double> bad(n, 1);
+  bad[3] = -0.5;
+  write_npy(work_ / "D.npy", {n}, bad);
+  refused({"--path-length", d}, d + " (--path-length): element 3 is -0.5: path lengths are finite "
+                                    "and >= 0 (mm)");
+  bad[3] = 1, bad[5] = std::numeric_limits<double>::quiet_NaN();
+  write_npy(work_ / "D.npy", {n}, bad);
+  refused({"--path-length", d}, "element 5 is nan");
+  bad[5] = std::numeric_limits<double>::infinity();
+  write_npy(work_ / "D.npy", {n}, bad);
+  refused({"--path-length", d}, "element 5 is inf");
+  ASSERT_EQ(::mkfifo((work_ / "fifo").c_str(), 0644), 0);
+  refused({"--path-length", (work_ / "fifo").string()},
+          (work_ / "fifo").string() + " (--path-length): is a named pipe");
+  // Given to a scene without transmittance.
+  write_npy(work_ / "D.npy", {n}, std::vector<float>(n, 1));
+  refused({"--path-length", d}, "lists no transmittance output",
+          {"--scene", sample_path("glass_sphere.json").string()});
+}
+
+TEST_F(CliSceneTrace, SummarySaysConductorRaysAreReflectedByTheConductor) {
+  // Status 1 is "no transmitted ray": total internal reflection at a dielectric, the mirror
+  // reflection of a conductor (docs/scenes.md); the summary says which the scene can have.
+  auto status_line = [&](const std::string& scene_text, std::vector<std::string> extra = {}) {
+    const fs::path file = work_ / ("scene" + std::to_string(runs_) + ".json");
+    std::ofstream(file) << scene_text;
+    std::vector<std::string> a = {"trace", "--scene", file.string(), "--generate", "40"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    const CliResult r = run(a);
+    EXPECT_EQ(r.exit_code, 0) << describe(r);
+    const std::size_t at = r.out.find("status:");
+    return at == std::string::npos ? r.out : r.out.substr(at, r.out.find('\n', at) - at);
+  };
+  EXPECT_EQ(status_line(R"({"interfaces": [{"name": "m", "outside": "air", "inside": "gold"}],
+                           "rays": {"sides": "entering"}, "outputs": ["reflected", "status"]})"),
+            "status:     0 refracted, 40 reflected by a conductor (no transmitted ray), 0 invalid "
+            "input");
+  std::vector<std::int32_t> idx(40);
+  for (std::size_t k = 0; k < idx.size(); ++k) idx[k] = std::int32_t(k % 2);
+  write_npy(work_ / "IDX.npy", {idx.size()}, idx);
+  const std::string mixed = status_line(
+      R"({"interfaces": [{"name": "m", "outside": "air", "inside": "gold"},
+                         {"name": "w", "outside": "air", "inside": "water"}],
+          "outputs": ["reflected", "status"]})",
+      {"--interface", (work_ / "IDX.npy").string()});
+  EXPECT_TRUE(contains(mixed,
+                       " no transmitted ray (total internal reflection or reflected by a "
+                       "conductor), "))
+      << mixed;
+  EXPECT_TRUE(contains(status_line(R"({"interfaces": [{"name": "w", "outside": "air",
+                                       "inside": "water"}], "outputs": ["transmitted", "status"]})"),
+                       " total internal reflection, "));
 }
 
 TEST_F(CliSceneTrace, HelpNamesTheSceneFlags) {
