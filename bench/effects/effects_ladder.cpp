@@ -1,12 +1,14 @@
 // refract-bench-effects: what each effect costs. An effects ladder at 2^24 rays (T only; + R;
 // + TIR handling; + Fresnel Schlick, exact, polarised; + dispersion per-ray formula, tabulated;
 // + per-ray interfaces; + a conductor among them, n and k per ray from its table; + Beer-Lambert
-// absorption over a per-ray path length), kernel-only on device-resident buffers, median of
+// absorption over a per-ray path length; + a thin film; + polarisation, the Stokes vectors of R
+// and T through all of them), kernel-only on device-resident buffers, median of
 // repeated runs; and, for sample scenes that need less, the scene-derived kernel against the
 // everything-on kernel. docs/benchmark.md has a run and its command.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -20,6 +22,7 @@ struct Buffers {
   cl::Buffer incident, normal, transmitted, reflected, status, reflectance, rs, rp, wavelength,
       interface_index, formula_table, lookup_table, constant_table, transmittance, path_length,
       effect_table, ts, tp;
+  cl::Buffer stokes_in[4], stokes_out[8];
 };
 
 double median(std::vector<double> v) {
@@ -150,13 +153,26 @@ int main(int argc, char** argv) {
   b.transmittance = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
   b.ts = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
   b.tp = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
+  // Unpolarised and fully polarised rays alternately (S1^2 + S2^2 + S3^2 = S0^2).
+  std::vector<float> stokes[4];
+  for (auto& c : stokes) c.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const bool polarised = k % 2 == 1;
+    const double a = 2 * M_PI * uniform(), e = M_PI * (uniform() - 0.5);
+    stokes[0][k] = 1;
+    stokes[1][k] = polarised ? float(std::cos(e) * std::cos(a)) : 0.0f;
+    stokes[2][k] = polarised ? float(std::cos(e) * std::sin(a)) : 0.0f;
+    stokes[3][k] = polarised ? float(std::sin(e)) : 0.0f;
+  }
+  for (int c = 0; c < 4; ++c) b.stokes_in[c] = in(stokes[c]);
+  for (auto& out : b.stokes_out) out = cl::Buffer(ctx, CL_MEM_READ_WRITE, 4 * n);
 
   struct Step {
     const char* name;
     bool r, status, tir, reflectance, polarised;
     FresnelModel fresnel;
     IndexSource indices;
-    bool conductor = false, absorption = false, film = false;
+    bool conductor = false, absorption = false, film = false, stokes = false;
   };
   const Step ladder[] = {
       {"T only", false, false, false, false, false, FresnelModel::none, IndexSource::arguments},
@@ -181,6 +197,8 @@ int main(int argc, char** argv) {
        IndexSource::interfaces, true, true},
       {"+ thin film (1 of 4 coated; T_s, T_p)", true, true, true, true, true, FresnelModel::exact,
        IndexSource::interfaces, true, true, true},
+      {"+ polarisation (Stokes in, of R and T out)", true, true, true, true, true,
+       FresnelModel::exact, IndexSource::interfaces, true, true, true, true},
   };
   nlohmann::json rows = nlohmann::json::array();
   // Every step's batch and effects first; then rounds in which every step runs once, so that the
@@ -237,6 +255,24 @@ int main(int argc, char** argv) {
       batch.transmittance.buffer = b.transmittance;
       bytes[i] += 8;
     }
+    if (s.stokes) {
+      // Four Stokes components in, four for R and four for T out; the Mueller matrices of the
+      // conductor's and the coating's complex amplitudes where a ray meets them.
+      fx.polarisation = true;
+      batch.stokes_s0.buffer = b.stokes_in[0];
+      batch.stokes_s1.buffer = b.stokes_in[1];
+      batch.stokes_s2.buffer = b.stokes_in[2];
+      batch.stokes_s3.buffer = b.stokes_in[3];
+      batch.stokes_reflected_s0.buffer = b.stokes_out[0];
+      batch.stokes_reflected_s1.buffer = b.stokes_out[1];
+      batch.stokes_reflected_s2.buffer = b.stokes_out[2];
+      batch.stokes_reflected_s3.buffer = b.stokes_out[3];
+      batch.stokes_transmitted_s0.buffer = b.stokes_out[4];
+      batch.stokes_transmitted_s1.buffer = b.stokes_out[5];
+      batch.stokes_transmitted_s2.buffer = b.stokes_out[6];
+      batch.stokes_transmitted_s3.buffer = b.stokes_out[7];
+      bytes[i] += 48;
+    }
     engine.enqueue_trace(batch, fx, 1.0, 1.5, ladder_options).wait();  // warm-up and build
   }
   std::vector<std::vector<double>> times(steps);
@@ -252,12 +288,12 @@ int main(int argc, char** argv) {
       "median of %d interleaved rounds; rays per work-item %s, streaming stores %s\n",
       n, log2, repeats, rays_per_item == 0 ? "auto" : std::to_string(rays_per_item).c_str(),
       streaming.c_str());
-  std::printf("%-40s %10s %10s %10s %10s\n", "step", "ms", "Mrays/s", "GB/s", "bytes/ray");
+  std::printf("%-44s %10s %10s %10s %10s\n", "step", "ms", "Mrays/s", "GB/s", "bytes/ray");
   const double base = median(times[0]);
   for (std::size_t i = 0; i < steps; ++i) {
     double t = median(times[i]);
     double mrays = n / t / 1e6, gbs = bytes[i] * n / t / 1e9;
-    std::printf("%-40s %10.2f %10.1f %10.1f %10.0f   (x%.2f of T only)\n", ladder[i].name, t * 1e3,
+    std::printf("%-44s %10.2f %10.1f %10.1f %10.0f   (x%.2f of T only)\n", ladder[i].name, t * 1e3,
                 mrays, gbs, bytes[i], t / base);
     rows.push_back({{"kind", "effects_ladder"},
                     {"step", ladder[i].name},
