@@ -9,8 +9,12 @@ on the device, and gold's R_s and R_p against the angle of incidence at 550 nm; 
 thin_film.png: N-BK7 bare and with a quarter-wave MgF2 (n = 1.38) anti-reflection layer at
 normal incidence, and a soap film (n = 1.33 in air) reflectance against wavelength and thickness;
 and polarisation.png: the degree of polarisation of R and T for unpolarised light from air onto
-glass (n = 1.5) against the angle of incidence (the Stokes outputs, --stokes in).
-Needs numpy and matplotlib (python3-numpy, python3-matplotlib from scripts/setup.sh).
+glass (n = 1.5) against the angle of incidence (the Stokes outputs, --stokes in); and
+soap_film_colour.png: the colour a soap film (n = 1.33 in air) reflects against its thickness,
+its reflected spectrum (380-780 nm, normal incidence, D65 light) integrated against the CIE 1931
+colour-matching functions and converted to sRGB by colour-science.
+Needs numpy and matplotlib (python3-numpy, python3-matplotlib from scripts/setup.sh), and
+colour-science in build/venv (pinned by scripts/setup.sh; --venv-python names another Python).
 """
 import argparse
 import json
@@ -58,6 +62,8 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--refract", default="build/refract")
     p.add_argument("--out", default="docs/images")
+    p.add_argument("--venv-python", default="build/venv/bin/python3",
+                   help="a Python with colour-science (the CIE 1931 functions, sRGB)")
     a = p.parse_args()
     scene = {
         "description": "The catalogue's metals behind vacuum.",
@@ -101,6 +107,7 @@ def main():
     print(f"gold at 550 nm: R_p minimum {rp.min():.4f} at {angles[rp.argmin()]:.1f} degrees")
     thin_film(a.refract, a.out)
     polarisation(a.refract, a.out)
+    soap_film_colour(a.refract, a.out, a.venv_python)
 
 
 def polarisation(refract, out):
@@ -183,6 +190,66 @@ def thin_film(refract, out):
     print(f"N-BK7 at 550 nm: bare R = {R[i550]:.5f}, coated R = {R[len(nm) + i550]:.5f}; "
           f"coated R over 400-700 nm {R[len(nm):lens].min():.5f}-{R[len(nm):lens].max():.5f}")
     print(f"soap film: largest R {soap.max():.4f}, at {thick[soap.max(axis=1).argmax()]:g} nm")
+
+
+# Run by the venv's Python (colour-science is pinned there, not in Debian's): reflectance
+# spectra R (films x wavelengths, at the wavelengths nm) lit by D65 -> CIE 1931 XYZ (Y of the
+# white, R = 1, is 1) -> sRGB, encoded with the sRGB transfer function.
+XYZ_TO_SRGB = """
+import sys
+import numpy as np
+import colour
+nm, R = np.load(sys.argv[1]), np.load(sys.argv[2])
+shape = colour.SpectralShape(nm[0], nm[-1], nm[1] - nm[0])
+cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"].copy().align(shape).values
+light = colour.SDS_ILLUMINANTS["D65"].copy().align(shape).values
+xyz = (R * light) @ cmfs / (light @ cmfs[:, 1])
+scale = float(sys.argv[4])
+np.save(sys.argv[3], np.clip(colour.XYZ_to_sRGB(xyz * scale), 0, 1))
+print(f"{xyz[:, 1].max():.5f}")
+"""
+
+
+def soap_film_colour(refract, out, venv_python):
+    nm = np.arange(380, 781, 5.0)
+    thick = np.arange(0, 1501, 5.0)
+    scene = {
+        "description": "Soap films (n = 1.33) in air, one interface per thickness.",
+        "materials": {"soap": 1.33},
+        "interfaces": [{"name": f"soap{d:g}", "outside": "air", "inside": "air",
+                        "coating": [{"material": "soap", "thickness_nm": d}]} for d in thick],
+        "rays": {"sides": "entering", "wavelength_nm": [380, 780]},
+        "outputs": ["reflectance", "status"],
+    }
+    incident = at_angle(np.zeros(len(thick) * len(nm)))
+    wavelength = np.tile(nm, len(thick))
+    interface = np.repeat(np.arange(len(thick)), len(nm))
+    with tempfile.TemporaryDirectory() as tmp:
+        r = trace(refract, Path(tmp), scene, incident, wavelength, interface)
+        if not np.all(r["status"] == 0):
+            sys.exit("expected every ray refracted")
+        R = r["reflectance"].reshape(len(thick), len(nm)).astype(np.float64)
+        np.save(Path(tmp) / "nm.npy", nm)
+        np.save(Path(tmp) / "R.npy", R)
+        # Shown 1/max(R) brighter than the film reflects (a film reflects at most 7.7 %), so that
+        # the colours are visible; the hues and their order are the film's.
+        scale = 1 / R.max()
+        done = subprocess.run([venv_python, "-W", "ignore", "-c", XYZ_TO_SRGB,
+                               str(Path(tmp) / "nm.npy"), str(Path(tmp) / "R.npy"),
+                               str(Path(tmp) / "rgb.npy"), f"{scale:.17g}"],
+                              check=True, capture_output=True, text=True)
+        rgb = np.load(Path(tmp) / "rgb.npy")
+    fig, ax = plt.subplots(figsize=(11, 2.6))
+    ax.imshow(np.repeat(rgb[np.newaxis], 40, axis=0), aspect="auto",
+              extent=[thick[0], thick[-1], 0, 1])
+    ax.set(xlabel="soap film thickness (nm)", yticks=[],
+           title=f"Soap film (n = 1.33) in air at normal incidence under D65: reflected colour "
+                 f"(CIE 1931, sRGB; shown {scale:.1f}x brighter)")
+    fig.tight_layout()
+    fig.savefig(Path(out) / "soap_film_colour.png", dpi=110)
+    print(f"soap film colour: largest Y {float(done.stdout):.5f} (white = 1); "
+          f"shown x{scale:.2f}; {len(thick)} thicknesses 0-{thick[-1]:g} nm, "
+          f"{len(nm)} wavelengths 380-780 nm")
 
 
 if __name__ == "__main__":

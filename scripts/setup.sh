@@ -44,6 +44,12 @@ if ! "$venv/bin/python3" -c "import drjit, numpy; assert drjit.__version__ == '1
   echo "setup: installing drjit and numpy into $venv"
   "$venv/bin/python3" -m pip install -q drjit==1.5.0 numpy==2.4.6
 fi
+# scripts/effects_figures.py's soap-film colours: the CIE 1931 colour-matching functions, D65 and
+# the sRGB conversion from colour-science (pinned), in the same venv.
+if ! "$venv/bin/python3" -W ignore -c "import colour; assert colour.__version__ == '0.4.7'" 2>/dev/null; then
+  echo "setup: installing colour-science into $venv"
+  "$venv/bin/python3" -m pip install -q colour-science==0.4.7 numpy==2.4.6
+fi
 
 # The Python package (python/, `pip install ./python`) into the same venv, with what its tests and
 # examples use: pyopencl, Dask and pytest, pinned. scikit-build-core keeps its CMake build in
