@@ -25,7 +25,7 @@ add_executable(refract-png-check png_check.cpp)
 target_link_libraries(refract-png-check PRIVATE PNG::PNG)
 
 if(REFRACT_BUILD_TESTS)
-  foreach(scene glass-sphere prism rainbow)
+  foreach(scene glass-sphere gold-sphere prism rainbow)
     add_test(NAME render_${scene}
              COMMAND ${CMAKE_COMMAND} -DSCENE=${scene} -DRENDER=$<TARGET_FILE:refract-render>
                      -DPNG_CHECK=$<TARGET_FILE:refract-png-check>

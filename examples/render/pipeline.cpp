@@ -393,6 +393,12 @@ World glass_sphere_world() {
   return w;
 }
 
+World gold_sphere_world() {
+  World w = glass_sphere_world();
+  w.env.sky_zenith.s[3] = 0;  // a metal lets no sunlight through to its shadow
+  return w;
+}
+
 PrismSetup prism_world(double design_index, double index_short, double index_long) {
   PrismSetup s;
   World& w = s.world;

@@ -179,6 +179,8 @@ std::filesystem::path scene_directory();
 
 /// The glass sphere over a checkerboard; glass surfaces are interface 0.
 World glass_sphere_world();
+/// The same world with the catalogue's gold as the sphere (interface 0) and its shadow opaque.
+World gold_sphere_world();
 
 /// The prism bench: a triangular prism (interface 0, apex angle 60 degrees) on a sheet of paper on
 /// a table, a lamp whose slit sends a white beam aimed for minimum deviation at `design_index`

@@ -337,8 +337,9 @@ __kernel void intersect(__global const float4* origin, __global const float4* di
 
 // ---- The next ray from the library's outputs ----
 // status 0: reflect with probability F (the Fresnel reflectance), else transmit; the estimator's
-// weight F / F = 1 leaves the throughput unchanged. status 1 (TIR): R. status 2: the ray had no
-// glass hit (dead) or invalid input: it dies.
+// weight F / F = 1 leaves the throughput unchanged. status 1 (no T: TIR, or a conductor): R,
+// weighted by the reflectance (1 under TIR; a metal's own at the ray's wavelength). status 2:
+// the ray had no glass hit (dead) or invalid input: it dies.
 // Splitting (camera rays, bounce < split): the 2^split twins of a pixel (ray k is twin
 // k / pixels) take both branches instead of choosing one: bit `bounce` of the twin number says
 // which, and the weight is 2F (reflected) or 2(1 - F) (transmitted), so the twins together carry
@@ -359,8 +360,8 @@ __kernel void spawn(__global float4* origin, __global float4* direction,
   bool reflect;
   if (bounce < split) {
     reflect = (((uint)(k / pixels) >> bounce) & 1u) == 0u;
-    float f = s == 1 ? 1.0f : reflectance[k];
-    float w = 2.0f * (reflect ? f : 1.0f - f);
+    float f = reflectance[k];
+    float w = 2.0f * (reflect ? f : (s == 1 ? 0.0f : 1.0f - f));
     if (!(w > 0.0f)) {
       alive[k] = 0;
       return;
@@ -368,6 +369,7 @@ __kernel void spawn(__global float4* origin, __global float4* direction,
     throughput[k] *= w;
   } else {
     reflect = s == 1 || random01(k, 16 + bounce, seed) < reflectance[k];
+    if (s == 1) throughput[k] *= reflectance[k];
   }
   float3 d = reflect ? vload3(k, reflected) : vload3(k, transmitted);
   float3 n = vload3(k, normal);

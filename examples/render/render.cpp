@@ -1,6 +1,8 @@
 // refract-render: images made with refract's scene kernels inside a multi-bounce pipeline that
 // keeps the rays on the device (pipeline.hpp). Scenes:
 //   glass-sphere  an N-BK7 sphere over a checkerboard: refraction, reflection, Fresnel, TIR
+//   gold-sphere   the same world with a sphere of the catalogue's gold: a conductor's
+//                 reflectance per wavelength, one camera pass per sRGB primary
 //   prism         white light through a dense-flint prism onto a screen: dispersion per ray
 //   rainbow       parallel light through a water droplet: the scattered power against deviation,
 //                 as CSV (plot_rainbow.py draws it), with the rainbow angles measured from it
@@ -104,16 +106,37 @@ std::vector<cl_float4> render_camera(Pipeline& p, const Options& o) {
   return p.read_radiance();
 }
 
-int run_glass_sphere(Engine& engine, const Options& o) {
+// The glass sphere, or the gold one. A metal's colour is its reflectance against wavelength, so
+// the gold sphere renders each sRGB channel in a camera pass of its own with every ray at that
+// primary's dominant wavelength (611, 549 and 464 nm for sRGB's red, green and blue against
+// D65), keeping that channel of it.
+int run_sphere(Engine& engine, const Options& o, bool gold) {
   SceneTracer tracer(engine, scene::parse_file(o.scene_file));
   print_effects(tracer);
-  const World world = glass_sphere_world();
+  const World world = gold ? gold_sphere_world() : glass_sphere_world();
   const auto t0 = std::chrono::steady_clock::now();
   Pipeline p(engine, tracer, world, camera_ray_count(o));
-  const std::vector<cl_float4> radiance = render_camera(p, o);
+  std::vector<cl_float4> radiance;
+  if (!gold) {
+    radiance = render_camera(p, o);
+  } else {
+    const float primary_nm[3] = {611, 549, 464};
+    const materials::Material& metal =
+        tracer.scene().material(tracer.scene().interfaces.at(0).inside);
+    for (int c = 0; c < 3; ++c) {
+      p.zero_radiance();  // each channel from its own pass only
+      p.fill_wavelength(primary_nm[c]);
+      const std::vector<cl_float4> channel = render_camera(p, o);
+      if (c == 0) radiance = channel;
+      for (std::size_t i = 0; i < channel.size(); ++i) radiance[i].s[c] = channel[i].s[c];
+      const materials::ComplexIndex nk = metal.complex_index(primary_nm[c]);
+      std::fprintf(stderr, "gold-sphere: %s at %.0f nm: n = %.4f, k = %.4f\n", metal.name.c_str(),
+                   double(primary_nm[c]), nk.n, nk.k);
+    }
+  }
   write_png(o.write_to, o.width, o.height, tonemap(radiance, 1.0f / float(o.spp), o.exposure));
-  std::printf("%s: %dx%d, %d spp, split %d, %d bounces, %.2f s\n", o.out.c_str(), o.width, o.height,
-              o.spp, o.split, o.bounces, seconds_since(t0));
+  std::printf("%s: %dx%d, %d spp%s, split %d, %d bounces, %.2f s\n", o.out.c_str(), o.width,
+              o.height, o.spp, gold ? " per channel" : "", o.split, o.bounces, seconds_since(t0));
   return 0;
 }
 
@@ -307,8 +330,8 @@ int run_rainbow(Engine& engine, const Options& o) {
 int main(int argc, char** argv) {
   Options o;
   CLI::App app{"refract-render: multi-bounce renders through refract's scene kernels"};
-  app.add_option("--scene", o.scene, "glass-sphere, prism or rainbow")
-      ->check(CLI::IsMember({"glass-sphere", "prism", "rainbow"}));
+  app.add_option("--scene", o.scene, "glass-sphere, gold-sphere, prism or rainbow")
+      ->check(CLI::IsMember({"glass-sphere", "gold-sphere", "prism", "rainbow"}));
   app.add_option("--scene-file", o.scene_file,
                  "Scene file (default: examples/render/scenes/<scene>.json)");
   app.add_option("-o,--out", o.out, "Output: PNG, or CSV for rainbow")->required();
@@ -336,9 +359,10 @@ int main(int argc, char** argv) {
                  "rainbow: exit 1 unless both rainbows lie within this many degrees of Descartes");
   CLI11_PARSE(app, argc, argv);
   if (o.scene_file.empty()) {
-    const char* file = o.scene == "glass-sphere" ? "glass_sphere.json"
-                       : o.scene == "prism"      ? "prism.json"
-                                                 : "droplet.json";
+    const char* file = o.scene == "glass-sphere"  ? "glass_sphere.json"
+                       : o.scene == "gold-sphere" ? "gold_sphere.json"
+                       : o.scene == "prism"       ? "prism.json"
+                                                  : "droplet.json";
     o.scene_file = (scene_directory() / file).string();
   }
   try {
@@ -348,9 +372,10 @@ int main(int argc, char** argv) {
     o.write_to = out.staging_file(out.add_file("--out", o.out));
     Engine engine;
     std::fprintf(stderr, "device: %s\n", engine.device().describe().c_str());
-    const int code = o.scene == "glass-sphere" ? run_glass_sphere(engine, o)
-                     : o.scene == "prism"      ? run_prism(engine, o)
-                                               : run_rainbow(engine, o);
+    const int code = o.scene == "glass-sphere"  ? run_sphere(engine, o, false)
+                     : o.scene == "gold-sphere" ? run_sphere(engine, o, true)
+                     : o.scene == "prism"       ? run_prism(engine, o)
+                                                : run_rainbow(engine, o);
     if (code == 0) out.commit();
     return code;
   } catch (const std::exception& e) {

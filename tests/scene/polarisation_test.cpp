@@ -347,6 +347,15 @@ AmplitudesOf film(const std::vector<FilmLayer>& layers) {
   };
 }
 
+/// A test name from the tier's name (float-fast -> float_fast).
+template <class T>
+std::string tier_name(const ::testing::TestParamInfo<T>& p) {
+  std::string s(to_string(p.param.precision));
+  for (char& c : s)
+    if (c == '-') c = '_';
+  return s;
+}
+
 struct Tier {
   Precision precision;
   double jones_error;  // the largest |S_kernel - S_jones| / S0_in the tier achieves
@@ -412,9 +421,17 @@ Deviations compare_with_jones(const Traced& t, const Sample& s, LD eta1, LD eta2
   return w;
 }
 
-/// Traces `s` with `tracer` in the tier's storage type and compares it (compare_with_jones).
-Deviations trace_and_compare(SceneTracer& tracer, Precision p, const Sample& s, LD eta1, LD eta2,
+/// Traces `s` through scene `sc` in tier p (its storage type) and compares it
+/// (compare_with_jones).
+SceneTracer tracer_in(const scene::Scene& sc, Precision p) {
+  TraceOptions options;
+  options.precision = p;
+  return SceneTracer(engine(), sc, options);
+}
+
+Deviations trace_and_compare(const scene::Scene& sc, Precision p, const Sample& s, LD eta1, LD eta2,
                              const AmplitudesOf& amplitudes, bool lossless) {
+  SceneTracer tracer = tracer_in(sc, p);
   if (stores_double(p))
     return compare_with_jones(trace<double>(tracer, s.rays), s, eta1, eta2, amplitudes, lossless);
   return compare_with_jones(trace<float>(tracer, s.rays), s, eta1, eta2, amplitudes, lossless);
@@ -429,11 +446,8 @@ void record(const Deviations& w) {
 TEST_P(PolarisationTiers, MuellerMatricesMatchJonesCalculusAndKeepThePhysics) {
   const Tier tier = GetParam();
   if (needs_fp64(tier.precision) && !engine().device().fp64) GTEST_SKIP() << "no fp64";
-  TraceOptions options;
-  options.precision = tier.precision;
-  SceneTracer tracer(engine(), glass_scene(true), options);
-  const Deviations w = trace_and_compare(tracer, tier.precision, sample(test_seed(1616)), 1, kGlass,
-                                         dielectric, true);
+  const Deviations w = trace_and_compare(glass_scene(true), tier.precision, sample(test_seed(1616)),
+                                         1, kGlass, dielectric, true);
   EXPECT_GT(w.no_t, 800) << "the sample must reach past the critical angle";
   EXPECT_LE(w.jones, tier.jones_error);
   EXPECT_LE(w.dop, tier.dop_excess);
@@ -448,12 +462,7 @@ INSTANTIATE_TEST_SUITE_P(Polarisation, PolarisationTiers,
                          // 1 + 3.5e-6; double 1.23e-14, 1.92e-14 energy, 1 + 1.11e-14.
                          ::testing::Values(Tier{Precision::float32, 1.5e-5, 4e-6},
                                            Tier{Precision::float64, 2.5e-14, 1.5e-14}),
-                         [](const ::testing::TestParamInfo<Tier>& p) {
-                           std::string s(to_string(p.param.precision));
-                           for (char& c : s)
-                             if (c == '-') c = '_';
-                           return s;
-                         });
+                         tier_name<Tier>);
 
 TEST(Polarisation, BrewsterReflectionIsFullySPolarised) {
   // Unpolarised light from vacuum onto glass at tan(theta_B) = 1.5: R_p = 0, so the reflected
@@ -558,12 +567,9 @@ class PolarisationEffectTiers : public ::testing::TestWithParam<EffectTier> {};
 TEST_P(PolarisationEffectTiers, ConductorMatchesJonesCalculus) {
   const EffectTier tier = GetParam();
   if (needs_fp64(tier.precision) && !engine().device().fp64) GTEST_SKIP() << "no fp64";
-  TraceOptions options;
-  options.precision = tier.precision;
-  SceneTracer tracer(engine(), gold_scene(), options);
   const materials::ComplexIndex gold = gold_index();
-  const Deviations w = trace_and_compare(tracer, tier.precision, sample(test_seed(1617)), kGlass, 1,
-                                         conductor(kGlass, gold.n, gold.k), false);
+  const Deviations w = trace_and_compare(gold_scene(), tier.precision, sample(test_seed(1617)),
+                                         kGlass, 1, conductor(kGlass, gold.n, gold.k), false);
   // From the glass every ray is reflected (status 1); from inside the metal it is invalid.
   EXPECT_EQ(w.no_t, 1800);
   EXPECT_EQ(w.invalid, 1802);
@@ -576,11 +582,9 @@ TEST_P(PolarisationEffectTiers, ConductorMatchesJonesCalculus) {
 TEST_P(PolarisationEffectTiers, CoatingMatchesJonesCalculusAndIsLossless) {
   const EffectTier tier = GetParam();
   if (needs_fp64(tier.precision) && !engine().device().fp64) GTEST_SKIP() << "no fp64";
-  TraceOptions options;
-  options.precision = tier.precision;
-  SceneTracer tracer(engine(), coated_scene(kThick), options);
-  const Deviations w = trace_and_compare(tracer, tier.precision, sample(test_seed(1618)), kFilmOut,
-                                         kFilmIn, film(kThick), true);
+  const Deviations w =
+      trace_and_compare(coated_scene(kThick), tier.precision, sample(test_seed(1618)), kFilmOut,
+                        kFilmIn, film(kThick), true);
   EXPECT_GT(w.no_t, 500) << "the sample must reach past the critical angle from inside";
   EXPECT_EQ(w.invalid, 0);
   EXPECT_LE(w.jones, tier.coated_error);
@@ -598,12 +602,7 @@ INSTANTIATE_TEST_SUITE_P(Polarisation, PolarisationEffectTiers,
                          ::testing::Values(EffectTier{Precision::float32, 1e-6, 5e-6, 1e-6, 5e-7},
                                            EffectTier{Precision::float64, 3e-15, 2e-14, 2e-15,
                                                       1e-15}),
-                         [](const ::testing::TestParamInfo<EffectTier>& p) {
-                           std::string s(to_string(p.param.precision));
-                           for (char& c : s)
-                             if (c == '-') c = '_';
-                           return s;
-                         });
+                         tier_name<EffectTier>);
 
 TEST(Polarisation, ConductorAtNormalIncidence) {
   // R = ((n - n1)^2 + k^2)/((n + n1)^2 + k^2) for every state; r_p = -r_s in this basis, so a
@@ -613,9 +612,7 @@ TEST(Polarisation, ConductorAtNormalIncidence) {
                    (std::pow(gold.n + kGlass, 2) + gold.k * gold.k);
   for (Precision p : {Precision::float32, Precision::float64}) {
     if (needs_fp64(p) && !engine().device().fp64) continue;
-    TraceOptions options;
-    options.precision = p;
-    SceneTracer tracer(engine(), gold_scene(), options);
+    SceneTracer tracer = tracer_in(gold_scene(), p);
     Rays rays;
     rays.add({0, 0, -1}, {0, 0, 1}, {1, 0, 0, 0});
     rays.add({0, 0, -1}, {0, 0, 1}, {1, 0.6, 0, 0.8});
@@ -658,9 +655,7 @@ TEST(Polarisation, ConductorAtItsPrincipalAngleMakesLinearLightCircular) {
   RecordProperty("principal_angle_deg", scientific(principal * 180 / std::numbers::pi));
   for (Precision p : {Precision::float32, Precision::float64}) {
     if (needs_fp64(p) && !engine().device().fp64) continue;
-    TraceOptions options;
-    options.precision = p;
-    SceneTracer tracer(engine(), gold_scene(), options);
+    SceneTracer tracer = tracer_in(gold_scene(), p);
     Rays rays;
     for (double th : {principal, principal - 0.05, principal + 0.05})
       rays.add({std::sin(th), 0, -std::cos(th)}, {0, 0, 1}, {1, 0, 1, 0});
