@@ -319,13 +319,21 @@ Explained analyse(const Scene& s) {
   say("film", film_why);
   say("effect_wavelength", effect_wavelength_why);
   e.polarisation = e.outputs.any_stokes();
+  // Which amplitudes each interface gives its rays' Mueller matrices.
+  std::string amplitudes;
+  for (const auto& f : s.interfaces)
+    amplitudes += (amplitudes.empty() ? "; " : ", ") + std::string("interface '") + f.name + "': " +
+                  (s.material(f.inside).is_conductor() ? "a conductor's"
+                   : f.coating.empty()                 ? "a bare dielectric's"
+                                                       : "its coating's");
   say("polarisation",
       e.polarisation
           ? "a stokes_* output is asked for: each ray's Stokes vector (stokes_s0..s3) is rotated "
             "into the s/p frame, multiplied by the Mueller matrices of the exact complex "
             "amplitudes (a dielectric's Fresnel ones with their phases under TIR, a "
             "conductor's for n + ik, a coating's from its characteristic matrix) and rotated "
-            "into R's and T's own frames"
+            "into R's and T's own frames" +
+                amplitudes
           : "no stokes_reflected_*/stokes_transmitted_* in outputs");
   return x;
 }

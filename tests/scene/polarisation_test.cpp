@@ -721,6 +721,15 @@ TEST(Polarisation, ExplainSaysWhyAndErrorsNameWhatIsMissing) {
   const effects::Explained gold = effects::analyse(gold_scene());
   EXPECT_TRUE(gold.effects.polarisation && gold.effects.conductor);
   EXPECT_NE(gold.reason("polarisation").find("a conductor's for n + ik"), std::string::npos);
+  EXPECT_NE(gold.reason("polarisation").find("; interface 'mirror': a conductor's"),
+            std::string::npos)
+      << gold.reason("polarisation");
+  EXPECT_NE(effects::analyse(coated_scene(kThick))
+                .reason("polarisation")
+                .find("interface 'coated': its coating's"),
+            std::string::npos);
+  EXPECT_NE(x.reason("polarisation").find("interface 'surface': a bare dielectric's"),
+            std::string::npos);
   EXPECT_TRUE(effects::analyse(coated_scene(kThick)).effects.film);
   // Missing Stokes inputs are named.
   SceneTracer tracer(engine(), glass_scene(false));
