@@ -2,15 +2,20 @@
 # scikit-build-core (python/pyproject.toml: `pip install ./python`) or, with REFRACT_BUILD_PYTHON,
 # in an ordinary build tree, where ctest runs the pytest suite (tests/python) against it.
 find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
-if(NOT pybind11_DIR)
-  # pybind11 from PyPI (pinned in pyproject.toml): NumPy 2 support needs 2.12 or later, newer than
-  # Debian 12's pybind11-dev 2.10.
-  execute_process(COMMAND ${Python_EXECUTABLE} -m pybind11 --cmakedir
-                  OUTPUT_VARIABLE pybind11_DIR OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+# pybind11 from PyPI (pinned in pyproject.toml): NumPy 2 support needs 2.12 or later, newer than
+# Debian 12's pybind11-dev 2.10. Asked of this run's interpreter every time, not cached: under
+# pip's build isolation each build has a fresh environment (and pybind11) in a new temporary
+# folder, while build/python-wheel keeps the CMake cache of the one before.
+execute_process(COMMAND ${Python_EXECUTABLE} -m pybind11 --cmakedir
+                OUTPUT_VARIABLE refract_pybind11_dir OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET
+                RESULT_VARIABLE refract_pybind11_found)
+if(refract_pybind11_found EQUAL 0 AND IS_DIRECTORY "${refract_pybind11_dir}")
+  set(pybind11_DIR "${refract_pybind11_dir}" CACHE PATH "pybind11's CMake package" FORCE)
 endif()
 find_package(pybind11 3 CONFIG REQUIRED)
 pybind11_add_module(_refract MODULE src/module.cpp)
-target_link_libraries(_refract PRIVATE refract_engine refract_scene)
+# refract_validation: the accuracy report (refract.accuracy), MPFR inside it.
+target_link_libraries(_refract PRIVATE refract_engine refract_scene refract_validation)
 install(TARGETS _refract LIBRARY DESTINATION refract COMPONENT python)
 if(NOT SKBUILD)
   # The build tree's package: python/refract with the extension beside it, for ctest.

@@ -45,21 +45,25 @@ if ! "$venv/bin/python3" -c "import drjit, numpy; assert drjit.__version__ == '1
   "$venv/bin/python3" -m pip install -q drjit==1.5.0 numpy==2.4.6
 fi
 
-# The Python package (python/, `pip install ./python`) into the same venv, with what its tests and
-# examples use: pyopencl, Dask and pytest, pinned. scikit-build-core keeps its CMake build in
-# build/python-wheel, so a rerun rebuilds only what changed; the install is skipped when the
-# sources it was built from are unchanged.
+# The Python package (python/) into the same venv, with what its tests and examples use:
+# pyopencl, Dask and pytest, pinned (pybind11 and scikit-build-core too, for a build tree
+# configured with -DREFRACT_BUILD_PYTHON=ON, whose ctest runs the suite against it).
 if ! "$venv/bin/python3" -c "import pyopencl, dask, distributed, pytest, scikit_build_core, pybind11; assert pyopencl.VERSION_TEXT == '2026.1.4'" 2>/dev/null; then
   echo "setup: installing pyopencl, dask, distributed, pytest and the build tools into $venv"
   "$venv/bin/python3" -m pip install -q pyopencl==2026.1.4 "dask[array]==2026.8.0" \
     distributed==2026.8.0 pytest==9.2.0 scikit-build-core==1.1.2 pybind11==3.1.0
 fi
+# Installed as a user installs it from a clone: plain `pip install ./python`, with pip's build
+# isolation (a fresh build environment with python/pyproject.toml's pinned scikit-build-core and
+# pybind11 from PyPI; the system's CMake), so the tests run against what that gives. CMake's
+# build stays in build/python-wheel: a rerun after a change rebuilds only what changed (~2 min
+# from nothing on 2 cores), and the install is skipped when the sources it was built from are
+# unchanged.
 stamp=build/python-wheel/installed.sha1
 sources=$(cat python/pyproject.toml python/CMakeLists.txt CMakeLists.txt | sha1sum)
-sources+=$(find python include src/engine src/scene kernels cmake -type f | sort | xargs sha1sum | sha1sum)
+sources+=$(find python include src/engine src/scene src/validation kernels cmake -type f | sort | xargs sha1sum | sha1sum)
 if [[ ! -f $stamp || $(<"$stamp") != "$sources" ]] || ! "$venv/bin/python3" -c "import refract" 2>/dev/null; then
-  echo "setup: installing the refract Python package into $venv"
-  "$venv/bin/python3" -m pip install -q --no-build-isolation --no-deps \
-    --config-settings=build-dir="$PWD/build/python-wheel" ./python
+  echo "setup: installing the refract Python package into $venv (pip install ./python)"
+  "$venv/bin/python3" -m pip install -q --config-settings=build-dir="$PWD/build/python-wheel" ./python
   printf '%s' "$sources" >"$stamp"
 fi

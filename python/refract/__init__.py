@@ -21,6 +21,7 @@ nothing is written into ``out=``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import threading
@@ -40,8 +41,8 @@ from ._refract import (  # noqa: F401  (re-exported)
 
 __all__ = [
     "ArgumentError", "BuildError", "Engine", "Error", "Material", "OpenCLError", "Scene",
-    "UnsupportedError", "OUTPUTS", "DEFAULT_OUTPUTS", "catalogue", "default_engine", "devices",
-    "material", "trace",
+    "UnsupportedError", "OUTPUTS", "DEFAULT_OUTPUTS", "AccuracyRow", "accuracy", "catalogue",
+    "default_engine", "devices", "material", "trace",
 ]
 __version__ = "0.1.0"
 
@@ -191,7 +192,7 @@ class Engine:
               outputs: Sequence[str] | None = None, out: Mapping[str, np.ndarray] | None = None,
               scene: "Scene | Mapping | str | os.PathLike | None" = None, material1=None,
               material2=None, wavelength=None, interface=None, fresnel: str | None = None,
-              rays_per_item: int = 0) -> dict[str, np.ndarray]:
+              path_length=None, stokes=None, rays_per_item: int = 0) -> dict[str, np.ndarray]:
         """Traces rays through an interface; returns {output name: array}.
 
         ``incident`` I points towards the surface; ``normal`` N points into medium 1 (index
@@ -204,14 +205,27 @@ class Engine:
         file; ``interface`` (n,) int32 picks each ray's interface). ``method``: heckbert, whitted,
         other; ``form``: stable, textbook; ``precision``: float-fast, float, float-correct,
         mixed, double (float32/float64 as aliases).
+
+        Per-ray inputs of the scene's effects (required exactly when the scene's outputs need
+        them, as SceneTracer requires them; ArgumentError otherwise):
+        ``path_length`` (n,) in mm, the distance T travels in the medium it enters, for
+        ``transmittance`` (Beer-Lambert); ``stokes``, the incident Stokes vector S0..S3 in the
+        ray's own frame (include/refract/outputs.h), for the ``stokes_reflected_*`` and
+        ``stokes_transmitted_*`` outputs: an (n,4) array as ``refract trace --stokes S.npy``
+        reads it (its columns copied once into four planes), or a sequence of four (n,) arrays
+        (stokes_s0..s3 of the C++ API, read in place). Scalars are float32 under the float tiers
+        (float64 rounded once, as the CLI does) and float64 under ``double``.
         """
         incident = _round_to_storage(incident, precision)
         normal = _round_to_storage(normal, precision)
         wavelength = _round_to_storage(wavelength, precision)
+        path_length = _round_to_storage(path_length, precision)
+        stokes = _stokes_planes(stokes, precision)
         uses_scene = scene is not None or material1 is not None or material2 is not None
         if not uses_scene:
             for name, value in (("wavelength", wavelength), ("interface", interface),
-                                ("fresnel", fresnel)):
+                                ("fresnel", fresnel), ("path_length", path_length),
+                                ("stokes", stokes)):
                 if value is not None:
                     raise ArgumentError(f"{name} is for scene traces (scene= or material1/2=), "
                                         "not for eta1/eta2")
@@ -225,8 +239,39 @@ class Engine:
                                   precision, list(names), out, rays_per_item)
         s = self._scene_for(scene, material1, material2, eta1, eta2, wavelength, outputs,
                             fresnel)
-        return self._e._trace_scene(s._s, incident, normal, wavelength, interface, method, form,
-                                    precision, out, rays_per_item)
+        per_ray = {"wavelength": wavelength, "interface_index": interface,
+                   "path_length": path_length}
+        for c, plane in enumerate(stokes or ()):
+            per_ray[f"stokes_s{c}"] = plane
+        return self._e._trace_scene(s._s, incident, normal, per_ray, method, form, precision,
+                                    out, rays_per_item)
+
+    def accuracy(self, *, methods: Sequence[str] | str | None = None,
+                 forms: Sequence[str] | str | None = None,
+                 precisions: Sequence[str] | str | None = None,
+                 families: Sequence[str] | str | None = None, rays_per_batch: int = 256,
+                 seed: int = 20261213) -> list["AccuracyRow"]:
+        """``refract.accuracy`` on this Engine's device."""
+        def names(value, what):
+            if value is None:
+                return []
+            if isinstance(value, str):
+                return [value]
+            value = list(value)
+            for v in value:
+                if not isinstance(v, str):
+                    raise ArgumentError(f"{what}: {v!r} is not a name")
+            return value
+
+        for name, value, top in (("rays_per_batch", rays_per_batch, 2**64),
+                                 ("seed", seed, 2**64)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
+                    0 <= int(value) < top):
+                raise ArgumentError(f"{name}={value!r}: a whole number from 0 to 2^64-1")
+        rows = self._e._accuracy(names(methods, "methods"), names(forms, "forms"),
+                                 names(precisions, "precisions"), names(families, "families"),
+                                 int(rays_per_batch), int(seed))
+        return [AccuracyRow(**row) for row in rows]
 
     @staticmethod
     def _scene_for(scene, material1, material2, eta1, eta2, wavelength, outputs, fresnel):
@@ -333,6 +378,26 @@ class Engine:
         return out, cl.Event.from_int_ptr(event, retain=False)
 
 
+def _stokes_planes(stokes, precision):
+    """The incident Stokes vectors as four (n,) arrays: an (n,4) array's columns (copied, as the
+    CLI's --stokes S.npy is), or the four arrays given (read in place)."""
+    if stokes is None:
+        return None
+    if isinstance(stokes, np.ndarray):
+        if stokes.ndim != 2 or stokes.shape[1] != 4:
+            raise ArgumentError(f"stokes is {stokes.shape} {stokes.dtype}; expected (n,4) rows "
+                                "S0..S3 (or a sequence of four (n,) arrays)")
+        if stokes.dtype.kind != "f":
+            raise ArgumentError(f"stokes is {stokes.shape} {stokes.dtype}; expected float32 or "
+                                "float64")
+        return [_round_to_storage(np.ascontiguousarray(stokes[:, c]), precision)
+                for c in range(4)]
+    if isinstance(stokes, (list, tuple)) and len(stokes) == 4:
+        return [_round_to_storage(plane, precision) for plane in stokes]
+    raise ArgumentError(f"stokes is a {type(stokes).__name__}; expected an (n,4) array or a "
+                        "sequence of four (n,) arrays (S0..S3)")
+
+
 def _device_layout(a, name):
     if a.ndim == 2 and a.shape[1] in (3, 4):
         return ("packed" if a.shape[1] == 3 else "xyzw"), a.shape[0]
@@ -360,6 +425,55 @@ def trace(incident, normal, eta1: float | None = None, eta2: float | None = None
     surface, N into medium 1 (index eta1); eta = incident-side / transmitted-side index; status
     0 refracted, 1 TIR, 2 invalid input. See ``Engine.trace`` for the options."""
     return (engine or default_engine()).trace(incident, normal, eta1, eta2, **options)
+
+
+@dataclasses.dataclass(frozen=True)
+class AccuracyRow:
+    """One row of the accuracy report: a variant (method, form, precision) on one hard-case
+    family, against the exact refraction of the rounded inputs. The fields are the keys of
+    ``refract accuracy --json``'s rows, with the same values (an infinite or NaN figure, which
+    the JSON writes as null, is a float here). Angle errors are in units of the storage's
+    epsilon (2^-24 float, 2^-53 double); ``max_kappa_normalised_error`` = max angle error /
+    (eps (1 + kappa)), held to ``bound_kappa_normalised`` by the stable forms; TIR
+    misclassifications count rays outside the band |cos^2 theta_t| <= 64 eps. ``supported``
+    False: the device cannot run the tier and ``note`` says why."""
+
+    method: str
+    form: str
+    precision: str
+    family: str
+    supported: bool
+    epsilon: float
+    rays: int
+    refracted: int
+    max_angle_error_eps: float
+    mean_angle_error_eps: float
+    max_snell_residual_eps: float
+    max_kappa_normalised_error: float
+    max_unit_error_eps: float
+    nan_count: int
+    tir_misclassified: int
+    tir_band_rays: int
+    invalid_mismatches: int
+    side_errors: int
+    bound_kappa_normalised: float
+    note: str = ""
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def accuracy(*, engine: Engine | None = None, **options) -> list[AccuracyRow]:
+    """The accuracy report, as ``refract accuracy``: every method x form x precision tier (or
+    those ``methods``, ``forms``, ``precisions`` name) over every hard-case family (or
+    ``families``, "standard" among them), ``rays_per_batch`` rays in each batch of a family, the
+    generators seeded with ``seed`` (the CLI's defaults: 256 and 20261213). Each variant's T is
+    compared with the exact refraction (MPFR) of the same rounded I, N and indices; the same
+    conventions as ``trace`` (I towards the surface, N into medium 1, eta = incident-side /
+    transmitted-side index). Returns one AccuracyRow per variant and family, in the CLI's
+    order; the same seed gives the CLI's figures. Runs on ``engine`` (default:
+    ``default_engine()``)."""
+    return (engine or default_engine()).accuracy(**options)
 
 
 from . import dask  # noqa: E402,F401  (refract.dask imports Dask itself only when used)

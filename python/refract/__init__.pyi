@@ -2,6 +2,7 @@
 # surface, N into medium 1 (eta1), eta = incident-side / transmitted-side index; status 0
 # refracted, 1 TIR, 2 invalid input).
 import os
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -55,6 +56,34 @@ class Scene:
     def source(self) -> str: ...
 
 SceneLike = Scene | Mapping[str, Any] | str | os.PathLike[str]
+# The incident Stokes vectors: an (n,4) array (S0..S3 per row, as `refract trace --stokes`) or
+# four (n,) arrays (stokes_s0..s3).
+StokesLike = npt.NDArray[np.floating] | Sequence[npt.NDArray[np.floating]]
+Names = Sequence[str] | str
+
+@dataclass(frozen=True)
+class AccuracyRow:
+    method: str
+    form: str
+    precision: str
+    family: str
+    supported: bool
+    epsilon: float
+    rays: int
+    refracted: int
+    max_angle_error_eps: float
+    mean_angle_error_eps: float
+    max_snell_residual_eps: float
+    max_kappa_normalised_error: float
+    max_unit_error_eps: float
+    nan_count: int
+    tir_misclassified: int
+    tir_band_rays: int
+    invalid_mismatches: int
+    side_errors: int
+    bound_kappa_normalised: float
+    note: str = ...
+    def as_dict(self) -> dict[str, Any]: ...
 
 class Engine:
     def __init__(self, platform: str | int | None = ..., device: str | int | None = ...,
@@ -73,7 +102,12 @@ class Engine:
               material1: str | float | None = ..., material2: str | float | None = ...,
               wavelength: npt.NDArray[np.floating] | None = ...,
               interface: npt.NDArray[np.int32] | None = ..., fresnel: str | None = ...,
+              path_length: npt.NDArray[np.floating] | None = ...,
+              stokes: StokesLike | None = ...,
               rays_per_item: int = ...) -> dict[str, np.ndarray]: ...
+    def accuracy(self, *, methods: Names | None = ..., forms: Names | None = ...,
+                 precisions: Names | None = ..., families: Names | None = ...,
+                 rays_per_batch: int = ..., seed: int = ...) -> list[AccuracyRow]: ...
     def enqueue_trace(self, incident: Any, normal: Any, eta1: float, eta2: float, *,
                       out: Mapping[str, Any] | None = ..., outputs: Sequence[str] | None = ...,
                       method: str = ..., form: str = ..., precision: str = ...,
@@ -91,4 +125,9 @@ def trace(incident: npt.NDArray[np.floating], normal: npt.NDArray[np.floating],
           scene: SceneLike | None = ..., material1: str | float | None = ...,
           material2: str | float | None = ..., wavelength: npt.NDArray[np.floating] | None = ...,
           interface: npt.NDArray[np.int32] | None = ..., fresnel: str | None = ...,
+          path_length: npt.NDArray[np.floating] | None = ..., stokes: StokesLike | None = ...,
           rays_per_item: int = ...) -> dict[str, np.ndarray]: ...
+def accuracy(*, engine: Engine | None = ..., methods: Names | None = ...,
+             forms: Names | None = ..., precisions: Names | None = ...,
+             families: Names | None = ..., rays_per_batch: int = ...,
+             seed: int = ...) -> list[AccuracyRow]: ...

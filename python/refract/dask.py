@@ -37,6 +37,9 @@ def _trace_block(incident, normal, *scalars, eta1, eta2, record, options, scalar
     """One block: traced on this worker's Engine, the outputs side by side in one record array
     (so that every output of a block comes from one trace)."""
     extra = {name: np.ascontiguousarray(a).reshape(-1) for name, a in zip(scalar_names, scalars)}
+    stokes = [extra.pop(f"stokes_s{c}") for c in range(4) if f"stokes_s{c}" in extra]
+    if stokes:
+        extra["stokes"] = stokes
     result = worker_engine().trace(np.ascontiguousarray(incident), np.ascontiguousarray(normal),
                                    eta1, eta2, **extra, **options)
     block = np.empty(incident.shape[0], record)
@@ -56,10 +59,11 @@ def _output_kinds():
 
 def trace(incident, normal, eta1: float | None = None, eta2: float | None = None, *,
           outputs: Sequence[str] | None = None, wavelength=None, interface=None,
-          **options) -> dict:
+          path_length=None, stokes=None, **options) -> dict:
     """Lazy ``refract.trace`` over Dask arrays: {output name: dask.array.Array}. ``incident``
     and ``normal`` are (n,3) or (n,4) Dask (or NumPy) arrays chunked along the rays;
-    ``wavelength``/``interface`` (n,) chunked alike. Other options as ``refract.trace`` (method,
+    ``wavelength``/``interface``/``path_length`` (n,) and ``stokes`` (n,4) chunked alike. Other
+    options as ``refract.trace`` (method,
     form, precision, scene as a dict or a file path, material1/2, fresnel). Each output is its
     own graph over the same blocks; compute them together (``dask.compute(*r.values())``) so
     that every block is traced once."""
@@ -75,7 +79,13 @@ def trace(incident, normal, eta1: float | None = None, eta2: float | None = None
     incident = incident.rechunk({1: -1})
     normal = normal.rechunk(incident.chunks)
     scalar_names, scalars = [], []
-    for name, a in (("wavelength", wavelength), ("interface", interface)):
+    per_ray = [("wavelength", wavelength), ("interface", interface), ("path_length", path_length)]
+    if stokes is not None:
+        stokes = da.asarray(stokes)
+        if stokes.ndim != 2 or stokes.shape[1] != 4:
+            raise refract.ArgumentError(f"stokes is {stokes.shape}; expected (n,4) rows S0..S3")
+        per_ray += [(f"stokes_s{c}", stokes[:, c]) for c in range(4)]
+    for name, a in per_ray:
         if a is not None:
             a = da.asarray(a)
             if a.shape != incident.shape[:1]:

@@ -12,6 +12,7 @@
 #include <pybind11/stl.h>
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
@@ -19,9 +20,11 @@
 #include <string>
 #include <vector>
 
+#include "refract/accuracy.hpp"
 #include "refract/effects.hpp"
 #include "refract/engine.hpp"
 #include "refract/error.hpp"
+#include "refract/hard_cases.hpp"
 #include "refract/materials.hpp"
 #include "refract/scene.hpp"
 #include "refract/scene_tracer.hpp"
@@ -246,12 +249,11 @@ struct Batch {
   py::dict results;
 };
 
-/// Reads incident/normal (and the per-ray wavelength and interface arrays), checks every array
-/// against the layout and the tier's storage, and makes the outputs. Nothing is written before
-/// every check has passed.
-Batch make_batch(const py::handle& incident, const py::handle& normal, const py::handle& wavelength,
-                 const py::handle& interface, Precision precision, const Outputs& outputs,
-                 const py::handle& out) {
+/// Reads incident/normal and the per-ray scalar inputs (`per_ray`: input name -> array or None),
+/// checks every array against the layout and the tier's storage, and makes the outputs. Nothing
+/// is written before every check has passed.
+Batch make_batch(const py::handle& incident, const py::handle& normal, const py::dict& per_ray,
+                 Precision precision, const Outputs& outputs, const py::handle& out) {
   Batch b;
   if (!py::isinstance<py::array>(incident))
     throw ArgumentError("incident is a " + type_name(incident) + ", not a NumPy array");
@@ -292,20 +294,19 @@ Batch make_batch(const py::handle& incident, const py::handle& normal, const py:
   const std::size_t vector_values = values_per_ray(layout) * n;
   set_input(Input::incident, incident, vec, vector_values);
   set_input(Input::normal, normal, vec, vector_values);
-  if (!wavelength.is_none()) {
-    if (py::isinstance<py::array>(wavelength) &&
-        py::reinterpret_borrow<py::array>(wavelength).ndim() != 1)
-      throw ArgumentError("wavelength is " +
-                          describe(py::reinterpret_borrow<py::array>(wavelength)) +
-                          "; expected (n,) in nm");
-    set_input(Input::wavelength, wavelength, scalar, n);
-  }
-  if (!interface.is_none()) {
-    if (py::isinstance<py::array>(interface) &&
-        py::reinterpret_borrow<py::array>(interface).ndim() != 1)
-      throw ArgumentError("interface is " + describe(py::reinterpret_borrow<py::array>(interface)) +
-                          "; expected (n,) int32");
-    set_input(Input::interface_index, interface, ElementType::i32, n);
+  // The per-ray scalars (wavelength, interface_index, path_length, stokes_s0..s3), by their
+  // table names: the tracer then says which of them its scene needs.
+  for (auto [key, value] : per_ray) {
+    if (value.is_none()) continue;
+    const std::string name = py::str(key);
+    const ElementInfo<Input>* row = nullptr;
+    for (const auto& r : input_table)
+      if (r.name == name && r.kind != ElementKind::vector) row = &r;
+    if (!row) throw ArgumentError("'" + name + "' is no per-ray input");
+    if (py::isinstance<py::array>(value) && py::reinterpret_borrow<py::array>(value).ndim() != 1)
+      throw ArgumentError(name + " is " + describe(py::reinterpret_borrow<py::array>(value)) +
+                          "; expected (n,), one value per ray");
+    set_input(row->id, value, row->id == Input::interface_index ? ElementType::i32 : scalar, n);
   }
 
   py::dict given;
@@ -439,8 +440,7 @@ py::dict trace(PyEngine& self, const py::handle& incident, const py::handle& nor
                const std::string& precision, const std::vector<std::string>& outputs,
                const py::handle& out, int rays_per_item) {
   const TraceOptions o = trace_options(method, form, precision, rays_per_item);
-  Batch b =
-      make_batch(incident, normal, py::none(), py::none(), o.precision, outputs_from(outputs), out);
+  Batch b = make_batch(incident, normal, py::dict(), o.precision, outputs_from(outputs), out);
   {
     py::gil_scoped_release unlocked;
     self.engine->trace(b.host, eta1, eta2, EffectInputs{}, o);
@@ -510,18 +510,95 @@ PyScene interface_scene(const py::handle& material1, const py::handle& material2
 }
 
 py::dict trace_scene(PyEngine& self, const PyScene& s, const py::handle& incident,
-                     const py::handle& normal, const py::handle& wavelength,
-                     const py::handle& interface, const std::string& method,
+                     const py::handle& normal, const py::dict& per_ray, const std::string& method,
                      const std::string& form, const std::string& precision, const py::handle& out,
                      int rays_per_item) {
   const TraceOptions o = trace_options(method, form, precision, rays_per_item);
   SceneTracer tracer(*self.engine, s.scene, s.explained, o);
-  Batch b = make_batch(incident, normal, wavelength, interface, o.precision, tracer.outputs(), out);
+  Batch b = make_batch(incident, normal, per_ray, o.precision, tracer.outputs(), out);
   {
     py::gil_scoped_release unlocked;
     tracer.trace(b.host);
   }
   return b.results;
+}
+
+// ---- The accuracy report (`refract accuracy`) ----
+
+/// The CLI's largest --rays-per-batch (2^24): beyond it the batch's arrays cannot be allocated.
+constexpr std::size_t max_accuracy_rays_per_batch = std::size_t{1} << 24;
+
+/// One row as `refract accuracy --json` writes it: the same keys and the same figures.
+py::dict accuracy_row(const accuracy::Row& r) {
+  const metrics::BatchStats& s = r.stats;
+  py::dict d;
+  d["method"] = std::string(to_string(r.variant.method));
+  d["form"] = std::string(to_string(r.variant.form));
+  d["precision"] = std::string(to_string(r.variant.precision));
+  d["family"] = r.family;
+  d["supported"] = r.supported;
+  d["epsilon"] = s.epsilon;
+  d["rays"] = s.count;
+  d["refracted"] = s.refracted;
+  d["max_angle_error_eps"] = s.max_angle_error_eps;
+  d["mean_angle_error_eps"] = s.mean_angle_error_eps();
+  d["max_snell_residual_eps"] = s.max_snell_residual_eps;
+  d["max_kappa_normalised_error"] = s.max_conditioned_error;
+  d["max_unit_error_eps"] = s.max_unit_error_eps;
+  d["nan_count"] = s.nan_count;
+  d["tir_misclassified"] = s.tir_misclassified;
+  d["tir_band_rays"] = s.band_rays;
+  d["invalid_mismatches"] = s.invalid_mismatches;
+  d["side_errors"] = s.side_errors;
+  d["bound_kappa_normalised"] = accuracy::conditioned_bound(r.variant);
+  d["note"] = r.note;
+  return d;
+}
+
+/// accuracy::run over the variants the lists select (empty: all), with the CLI's checks.
+py::list run_accuracy(PyEngine& self, const std::vector<std::string>& methods,
+                      const std::vector<std::string>& forms,
+                      const std::vector<std::string>& precisions,
+                      const std::vector<std::string>& families, std::size_t rays_per_batch,
+                      std::uint64_t seed) {
+  std::vector<std::string> known = hard_cases::family_names();
+  known.push_back("standard");
+  for (const std::string& f : families)
+    if (std::find(known.begin(), known.end(), f) == known.end()) {
+      std::string list;
+      for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+      throw ArgumentError("families: '" + f + "' is no hard-case family (the families are " + list +
+                          ")");
+    }
+  if (rays_per_batch == 0) throw ArgumentError("rays_per_batch must be at least 1");
+  if (rays_per_batch > max_accuracy_rays_per_batch)
+    throw ArgumentError("rays_per_batch=" + std::to_string(rays_per_batch) +
+                        ": at most 16777216 (2^24) rays per batch");
+  std::vector<Method> ms;
+  std::vector<Form> fs;
+  std::vector<Precision> ps;
+  for (const std::string& m : methods) ms.push_back(trace_options(m, "stable", "float", 0).method);
+  for (const std::string& f : forms) fs.push_back(trace_options("heckbert", f, "float", 0).form);
+  for (const std::string& p : precisions)
+    ps.push_back(trace_options("heckbert", "stable", p, 0).precision);
+  auto in = [](const auto& list, auto x) {
+    return list.empty() || std::find(list.begin(), list.end(), x) != list.end();
+  };
+  std::vector<accuracy::Variant> variants;
+  for (const accuracy::Variant& v : accuracy::all_variants())
+    if (in(ms, v.method) && in(fs, v.form) && in(ps, v.precision)) variants.push_back(v);
+  accuracy::Options o;
+  o.rays_per_batch = rays_per_batch;
+  o.seed = seed;
+  o.families = families;
+  std::vector<accuracy::Row> rows;
+  {
+    py::gil_scoped_release unlocked;
+    rows = accuracy::run(*self.engine, variants, o);
+  }
+  py::list r;
+  for (const accuracy::Row& row : rows) r.append(accuracy_row(row));
+  return r;
 }
 
 // ---- pyopencl interop: device buffers by their cl_mem handles ----
@@ -653,9 +730,11 @@ PYBIND11_MODULE(_refract, m) {
            py::arg("eta2"), py::arg("method"), py::arg("form"), py::arg("precision"),
            py::arg("outputs"), py::arg("out"), py::arg("rays_per_item"))
       .def("_trace_scene", &trace_scene, py::arg("scene"), py::arg("incident"), py::arg("normal"),
-           py::arg("wavelength"), py::arg("interface"), py::arg("method"), py::arg("form"),
-           py::arg("precision"), py::arg("out"), py::arg("rays_per_item"))
-      .def("_enqueue_device", &enqueue_device);
+           py::arg("per_ray"), py::arg("method"), py::arg("form"), py::arg("precision"),
+           py::arg("out"), py::arg("rays_per_item"))
+      .def("_enqueue_device", &enqueue_device)
+      .def("_accuracy", &run_accuracy, py::arg("methods"), py::arg("forms"), py::arg("precisions"),
+           py::arg("families"), py::arg("rays_per_batch"), py::arg("seed"));
 
   py::class_<PyScene>(m, "_Scene")
       .def_static("parse_text",

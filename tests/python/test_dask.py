@@ -45,3 +45,19 @@ def test_dask_scene_trace(client):
     computed = dict(zip(r, client.compute(list(r.values()), sync=True)))
     for name in r:
         assert same_bits(computed[name], direct[name]), name
+
+
+def test_dask_absorption_and_polarisation(client):
+    """path_length (n,) and stokes (n,4) chunked along the rays, as refract.trace takes them."""
+    from test_scene_effects import BOTH, rays
+
+    incident, normal, path_length, stokes = rays("float", n=6000, seed=9)
+    direct = refract.trace(incident, normal, scene=BOTH, path_length=path_length, stokes=stokes)
+    r = refract.dask.trace(da.from_array(incident, chunks=(1000, 3)),
+                           da.from_array(normal, chunks=(1000, 3)), scene=BOTH,
+                           path_length=da.from_array(path_length, chunks=1000),
+                           stokes=da.from_array(stokes, chunks=(1000, 4)))
+    assert sorted(r) == sorted(BOTH["outputs"])
+    computed = dict(zip(r, client.compute(list(r.values()), sync=True)))
+    for name in r:
+        assert same_bits(computed[name], direct[name]), name
