@@ -60,4 +60,12 @@ def test_dask_absorption_and_polarisation(client):
     assert sorted(r) == sorted(BOTH["outputs"])
     computed = dict(zip(r, client.compute(list(r.values()), sync=True)))
     for name in r:
-        assert same_bits(computed[name], direct[name]), name
+        if name != "transmittance":
+            assert same_bits(computed[name], direct[name]), name
+    # On PoCL a ray's float transmittance (Beer-Lambert's exp) can differ by an ulp with its
+    # place in the batch, through the C++ SceneTracer as well (ray 2996 here: 0.33551326 within
+    # this batch or rays 2988-3003, 0.33551323 alone or within 2000-2999; likely the vectorised
+    # work-group body against its remainder). Chunks of 1000 move rays: 1 of 6027 rays, 1 ulp.
+    ulps = np.abs(computed["transmittance"].view(np.int32).astype(np.int64)
+                  - direct["transmittance"].view(np.int32))
+    assert ulps.max() <= 1 and np.count_nonzero(ulps) <= 3
