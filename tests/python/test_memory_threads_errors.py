@@ -187,3 +187,45 @@ def test_error_classes():
         refract.trace(GOOD_I, GOOD_N, 1.0, 1.5, fresnel="exact")
     with pytest.raises(refract.ArgumentError, match="BK7"):
         refract.trace(GOOD_I, GOOD_N, material1="air", material2="BK7")
+
+
+def test_build_error_carries_the_log_and_nothing_is_written(tmp_path):
+    """A kernel that does not build (REFRACT_KERNEL_DIR: a copy of kernels/ with a broken line
+    in formulas/heckbert.cl, read when the Engine builds): refract.BuildError, an OpenCLError
+    with the code's name, the device and the build log pointing at the line; out= untouched.
+    In a child process, so that this session's Engine keeps the embedded kernels."""
+    import os
+    import shutil
+    import subprocess
+    import textwrap
+
+    from conftest import ROOT
+
+    kernels = tmp_path / "kernels"
+    shutil.copytree(ROOT / "kernels", kernels)
+    shutil.copytree(ROOT / "include", tmp_path / "include")
+    heckbert = kernels / "formulas" / "heckbert.cl"
+    line = heckbert.read_text().count("\n") + 1
+    with heckbert.open("a") as f:
+        f.write("this is not OpenCL C;\n")
+    child = textwrap.dedent(f"""
+        import numpy as np, refract
+        i = np.tile(np.float32([0.6, 0.0, -0.8]), (10, 1))
+        n = np.tile(np.float32([0.0, 0.0, 1.0]), (10, 1))
+        out = {{"transmitted": np.full((10, 3), np.nan, np.float32)}}
+        try:
+            refract.trace(i, n, 1.0, 1.5, outputs=["transmitted"], out=out)
+        except refract.BuildError as e:
+            assert isinstance(e, refract.OpenCLError) and isinstance(e, RuntimeError)
+            assert e.code_name == "CL_BUILD_PROGRAM_FAILURE", e.code_name
+            assert e.code == -11, e.code
+            assert "heckbert.cl:{line}:" in e.log, e.log
+            assert e.device and e.device in str(e), (e.device, str(e))
+            assert "CL_BUILD_PROGRAM_FAILURE" in str(e)
+            assert np.isnan(out["transmitted"]).all(), "nothing is written into out="
+            print("BuildError as expected")
+        """)
+    env = dict(os.environ, REFRACT_KERNEL_DIR=str(kernels))
+    run = subprocess.run([sys.executable, "-c", child], env=env, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "BuildError as expected", run.stdout + run.stderr
