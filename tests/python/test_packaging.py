@@ -32,3 +32,65 @@ def test_installed_wheel_carries_extension_and_stubs():
             "refract/dask.pyi", "refract/py.typed"} <= files
     assert any(f.startswith("refract/_refract.") and f.endswith(".so") for f in files)
     assert dist.version == refract.__version__
+
+
+def _stub_functions():
+    """{qualified name: parameter names} of every function in refract/__init__.pyi."""
+    import ast
+
+    tree = ast.parse((ROOT / "python" / "refract" / "__init__.pyi").read_text())
+    found = {}
+
+    def params(f):
+        a = f.args
+        return [p.arg for p in a.posonlyargs + a.args + a.kwonlyargs]
+
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef):
+            found[node.name] = params(node)
+        elif isinstance(node, ast.ClassDef):
+            for item in node.body:
+                if isinstance(item, ast.FunctionDef):
+                    found[f"{node.name}.{item.name}"] = params(item)
+    return found
+
+
+@pytest.mark.parametrize("name", ["trace", "accuracy", "devices", "material", "catalogue",
+                                  "default_engine", "Engine.trace", "Engine.accuracy",
+                                  "Engine.enqueue_trace", "Engine.from_pyopencl"])
+def test_stubs_name_the_parameters_the_functions_take(name):
+    import inspect
+
+    obj = refract
+    for part in name.split("."):
+        obj = getattr(obj, part)
+    runtime = [p.name for p in inspect.signature(obj).parameters.values()
+               if p.kind is not inspect.Parameter.VAR_KEYWORD]
+    stub = _stub_functions()[name]
+    if name.startswith("Engine.") and name != "Engine.from_pyopencl":
+        runtime = ["self"] + runtime if runtime[:1] != ["self"] else runtime
+    if name == "Engine.from_pyopencl":
+        stub = stub[1:]  # cls
+    # The module-level wrappers pass **options to Engine's: the stub spells them out.
+    extra = set(stub) - set(runtime)
+    if name in ("trace", "accuracy"):
+        engine_side = _stub_functions()[f"Engine.{name}"]
+        assert extra <= set(engine_side), extra
+    else:
+        assert not extra, extra
+    assert set(runtime) <= set(stub), set(runtime) - set(stub)
+
+
+def test_every_public_name_is_in_the_stubs():
+    import ast
+
+    tree = ast.parse((ROOT / "python" / "refract" / "__init__.pyi").read_text())
+    names = set()
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, ast.AnnAssign):
+            names.add(node.target.id)
+        elif isinstance(node, ast.Assign):
+            names.update(t.id for t in node.targets if isinstance(t, ast.Name))
+    assert set(refract.__all__) <= names, set(refract.__all__) - names
