@@ -243,8 +243,16 @@ class Engine:
                    "path_length": path_length}
         for c, plane in enumerate(stokes or ()):
             per_ray[f"stokes_s{c}"] = plane
-        return self._e._trace_scene(s._s, incident, normal, per_ray, method, form, precision,
-                                    out, rays_per_item)
+        try:
+            return self._e._trace_scene(s._s, incident, normal, per_ray, method, form,
+                                        precision, out, rays_per_item)
+        except ArgumentError as e:
+            # SceneTracer names its C++ inputs; say which argument of this call that is.
+            text = str(e)
+            argument = _ARGUMENT_OF_INPUT.get(text.split(" ", 1)[0])
+            if argument and (" is missing: " in text or " was given but " in text):
+                raise ArgumentError(f"{text} (refract.trace's {argument}=)") from None
+            raise
 
     def accuracy(self, *, methods: Sequence[str] | str | None = None,
                  forms: Sequence[str] | str | None = None,
@@ -376,6 +384,12 @@ class Engine:
                                         buffers, float(eta1), float(eta2), method, form,
                                         precision, events, queue.int_ptr, rays_per_item)
         return out, cl.Event.from_int_ptr(event, retain=False)
+
+
+#: SceneTracer's per-ray inputs and the arguments of Engine.trace that carry them.
+_ARGUMENT_OF_INPUT = {"wavelength_nm": "wavelength", "interface_index": "interface",
+                      "path_length": "path_length", "stokes_s0": "stokes", "stokes_s1": "stokes",
+                      "stokes_s2": "stokes", "stokes_s3": "stokes"}
 
 
 def _stokes_planes(stokes, precision):

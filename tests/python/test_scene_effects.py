@@ -161,12 +161,16 @@ def _bad_calls():
     return incident, normal, [
         # Missing where the scene needs it, given where it does not.
         (ABSORBING, {}, "path_length is missing: scene 'scene given as a dict' asks for "
-                        "transmittance"),
-        (POLARISING, {}, "stokes_s0 is missing: scene 'scene given as a dict' asks for Stokes"),
+                        "transmittance (Beer-Lambert over each ray's path length) "
+                        "(refract.trace's path_length=)"),
+        (POLARISING, {}, "stokes_s0 is missing: scene 'scene given as a dict' asks for Stokes "
+                         "vectors (stokes_* outputs from each ray's incident one) "
+                         "(refract.trace's stokes=)"),
         (POLARISING, {"path_length": path_length},
          "path_length was given but scene 'scene given as a dict' does not ask for it"),
         (ABSORBING, {"path_length": path_length, "stokes": stokes},
-         "stokes_s0 was given but scene 'scene given as a dict' does not ask for it"),
+         "stokes_s0 was given but scene 'scene given as a dict' does not ask for it "
+         "(refract.trace's stokes=)"),
         # Wrong dtype, shape, count, container.
         (ABSORBING, {"path_length": path_length.astype(np.int32)},
          f"path_length is ({n},) int32; expected float32"),
