@@ -19,10 +19,14 @@ target_link_libraries(_refract PRIVATE refract_engine refract_scene refract_vali
 install(TARGETS _refract LIBRARY DESTINATION refract COMPONENT python)
 if(NOT SKBUILD)
   # The build tree's package: python/refract with the extension beside it, for ctest.
+  # The .py/.pyi files are copied on every build (a POST_BUILD step would copy them only when
+  # the extension relinks, leaving edited ones stale for ctest and the Dask workers).
   set_target_properties(_refract PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python/refract)
-  add_custom_command(TARGET _refract POST_BUILD
-                     COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/refract
-                             ${PROJECT_BINARY_DIR}/python/refract)
+  add_custom_target(refract_python_sources ALL
+                    COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/refract
+                            ${PROJECT_BINARY_DIR}/python/refract
+                    COMMENT "Copying python/refract into the build tree")
+  add_dependencies(_refract refract_python_sources)
 endif()
 if(TARGET refract_py_reference AND NOT SKBUILD)
   # The pytest suite against the build tree's package (scripts/test.sh runs it against the one

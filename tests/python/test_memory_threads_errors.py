@@ -85,10 +85,14 @@ def test_one_engine_from_several_threads():
     serial = [e.trace(i, n, 1.0, 1.5) for i, n in batches]
     results = [None] * 4
     spans = [None] * 4
+    # All four start together (on the shared machine a thread started last could otherwise begin
+    # after the first had finished), and each traces long enough to meet the others.
+    start = threading.Barrier(4)
 
     def work(k):
+        start.wait()
         t0 = time.perf_counter()
-        for _ in range(5):
+        for _ in range(20):
             results[k] = e.trace(*batches[k], 1.0, 1.5)
         spans[k] = (t0, time.perf_counter())
 
