@@ -45,3 +45,27 @@ def test_dask_scene_trace(client):
     computed = dict(zip(r, client.compute(list(r.values()), sync=True)))
     for name in r:
         assert same_bits(computed[name], direct[name]), name
+
+
+def test_dask_absorption_and_polarisation(client):
+    """path_length (n,) and stokes (n,4) chunked along the rays, as refract.trace takes them."""
+    from test_scene_effects import BOTH, rays
+
+    incident, normal, path_length, stokes = rays("float", n=6000, seed=9)
+    direct = refract.trace(incident, normal, scene=BOTH, path_length=path_length, stokes=stokes)
+    r = refract.dask.trace(da.from_array(incident, chunks=(1000, 3)),
+                           da.from_array(normal, chunks=(1000, 3)), scene=BOTH,
+                           path_length=da.from_array(path_length, chunks=1000),
+                           stokes=da.from_array(stokes, chunks=(1000, 4)))
+    assert sorted(r) == sorted(BOTH["outputs"])
+    computed = dict(zip(r, client.compute(list(r.values()), sync=True)))
+    for name in r:
+        if name != "transmittance":
+            assert same_bits(computed[name], direct[name]), name
+    # On PoCL a ray's float transmittance (Beer-Lambert's exp) can differ by an ulp with its
+    # place in the batch, through the C++ SceneTracer as well (ray 2996 here: 0.33551326 within
+    # this batch or rays 2988-3003, 0.33551323 alone or within 2000-2999; likely the vectorised
+    # work-group body against its remainder). Chunks of 1000 move rays: 1 of 6027 rays, 1 ulp.
+    ulps = np.abs(computed["transmittance"].view(np.int32).astype(np.int64)
+                  - direct["transmittance"].view(np.int32))
+    assert ulps.max() <= 1 and np.count_nonzero(ulps) <= 3
