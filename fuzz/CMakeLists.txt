@@ -31,7 +31,8 @@ if(REFRACT_BUILD_FUZZ)
   set(fuzz_flags -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
                  -fno-omit-frame-pointer -g)
   # The parsers: the .npy reader and the scene parser with the materials it needs.
-  # The scene parser also reads the project-wide enums and the output table (src/engine).
+  # The scene parser also reads the project-wide enums, the output table and printable()
+  # (src/engine).
   add_library(refract_core_fuzz STATIC ${PROJECT_SOURCE_DIR}/src/io/npy.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/scene.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/materials.cpp
@@ -39,7 +40,8 @@ if(REFRACT_BUILD_FUZZ)
                                        ${PROJECT_SOURCE_DIR}/src/scene/effects.cpp
                                        ${PROJECT_SOURCE_DIR}/src/scene/index_table.cpp
                                        ${PROJECT_SOURCE_DIR}/src/engine/conventions.cpp
-                                       ${PROJECT_SOURCE_DIR}/src/engine/outputs.cpp)
+                                       ${PROJECT_SOURCE_DIR}/src/engine/outputs.cpp
+                                       ${PROJECT_SOURCE_DIR}/src/engine/error.cpp)
   target_include_directories(refract_core_fuzz PUBLIC ${PROJECT_SOURCE_DIR}/include
                                                       ${PROJECT_SOURCE_DIR}/src/io/include
                                                       ${PROJECT_SOURCE_DIR}/src/scene/include)

@@ -34,4 +34,11 @@ if(REFRACT_BUILD_TESTS)
     set_tests_properties(render_${scene} PROPERTIES LABELS examples TIMEOUT 60
                          ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl-cache")
   endforeach()
+  # The summary is printed after the output is committed (a failed commit prints none).
+  add_test(NAME render_commit_order
+           COMMAND ${CMAKE_COMMAND} -DRENDER=$<TARGET_FILE:refract-render>
+                   -DOUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/test-output/commit -P
+                   ${CMAKE_CURRENT_SOURCE_DIR}/render_commit_test.cmake)
+  set_tests_properties(render_commit_order PROPERTIES LABELS examples TIMEOUT 60
+                       ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl-cache")
 endif()

@@ -12,9 +12,13 @@
 // eta = incident-side index / transmitted-side index, chosen by the library from the sign of I·N.
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <csignal>
+#include <cstdarg>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <numbers>
@@ -51,6 +55,24 @@ void print_effects(const SceneTracer& tracer) {
   std::cerr << "scene " << tracer.scene().source << ": effects the kernel is built with\n";
   for (const auto& [name, why] : tracer.explained().reasons)
     std::cerr << "  " << name << ": " << why << '\n';
+}
+
+// The summary (stdout) is collected while the scene renders and printed only after the output
+// is committed: a summary on stdout means the file is there.
+[[gnu::format(printf, 2, 3)]] void say(std::string& summary, const char* format, ...) {
+  va_list args;
+  va_start(args, format);
+  va_list again;
+  va_copy(again, args);
+  const int n = std::vsnprintf(nullptr, 0, format, args);
+  va_end(args);
+  if (n > 0) {
+    const std::size_t old = summary.size();
+    summary.resize(old + std::size_t(n) + 1);
+    std::vsnprintf(summary.data() + old, std::size_t(n) + 1, format, again);
+    summary.resize(old + std::size_t(n));
+  }
+  va_end(again);
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -104,7 +126,7 @@ std::vector<cl_float4> render_camera(Pipeline& p, const Options& o) {
   return p.read_radiance();
 }
 
-int run_glass_sphere(Engine& engine, const Options& o) {
+int run_glass_sphere(Engine& engine, const Options& o, std::string& summary) {
   SceneTracer tracer(engine, scene::parse_file(o.scene_file));
   print_effects(tracer);
   const World world = glass_sphere_world();
@@ -112,8 +134,8 @@ int run_glass_sphere(Engine& engine, const Options& o) {
   Pipeline p(engine, tracer, world, camera_ray_count(o));
   const std::vector<cl_float4> radiance = render_camera(p, o);
   write_png(o.write_to, o.width, o.height, tonemap(radiance, 1.0f / float(o.spp), o.exposure));
-  std::printf("%s: %dx%d, %d spp, split %d, %d bounces, %.2f s\n", o.out.c_str(), o.width, o.height,
-              o.spp, o.split, o.bounces, seconds_since(t0));
+  say(summary, "%s: %dx%d, %d spp, split %d, %d bounces, %.2f s\n", printable(o.out).c_str(),
+      o.width, o.height, o.spp, o.split, o.bounces, seconds_since(t0));
   return 0;
 }
 
@@ -124,7 +146,7 @@ cl_float4 xyz_to_linear_srgb(double x, double y, double z) {
            pos(0.0557 * x - 0.2040 * y + 1.0570 * z), 0}};
 }
 
-int run_prism(Engine& engine, const Options& o) {
+int run_prism(Engine& engine, const Options& o, std::string& summary) {
   SceneTracer tracer(engine, scene::parse_file(o.scene_file));
   print_effects(tracer);
   const scene::Scene& sc = tracer.scene();
@@ -197,9 +219,9 @@ int run_prism(Engine& engine, const Options& o) {
   cam.fill_wavelength(float(materials::d_line_nm));
   const std::vector<cl_float4> radiance = render_camera(cam, o);
   write_png(o.write_to, o.width, o.height, tonemap(radiance, 1.0f / float(o.spp), o.exposure));
-  std::printf("%s: %dx%d, %d spp, split %d, %d bounces, %zu light rays, %.2f s\n", o.out.c_str(),
-              o.width, o.height, o.spp, o.split, o.bounces,
-              o.light_rays * std::size_t(o.light_passes), seconds_since(t0));
+  say(summary, "%s: %dx%d, %d spp, split %d, %d bounces, %zu light rays, %.2f s\n",
+      printable(o.out).c_str(), o.width, o.height, o.spp, o.split, o.bounces,
+      o.light_rays * std::size_t(o.light_passes), seconds_since(t0));
   return 0;
 }
 
@@ -215,7 +237,7 @@ double descartes_deviation_deg(double n, int k) {
   return d * 180 / std::numbers::pi;
 }
 
-int run_rainbow(Engine& engine, const Options& o) {
+int run_rainbow(Engine& engine, const Options& o, std::string& summary) {
   SceneTracer tracer(engine, scene::parse_file(o.scene_file));
   print_effects(tracer);
   const scene::Scene& sc = tracer.scene();
@@ -281,22 +303,22 @@ int run_rainbow(Engine& engine, const Options& o) {
   }
   csv.close();
   if (!csv) throw Error("cannot write '" + o.out + "'");
-  std::printf("%s: %zu rays, %.2f s\n", o.out.c_str(), o.rays * std::size_t(o.passes),
-              seconds_since(t0));
-  std::printf("water n = %.6f at %.2f nm\n", n, effects::fixed_wavelength_nm(sc));
-  std::printf(
+  say(summary, "%s: %zu rays, %.2f s\n", printable(o.out).c_str(), o.rays * std::size_t(o.passes),
+      seconds_since(t0));
+  say(summary, "water n = %.6f at %.2f nm\n", n, effects::fixed_wavelength_nm(sc));
+  say(summary,
       "primary rainbow:   measured %.2f deg deviation (%.2f from the antisolar point), "
       "Descartes %.2f (%.2f)\n",
       primary, 180 - primary, theory1, 180 - theory1);
-  std::printf(
+  say(summary,
       "secondary rainbow: measured %.2f deg deviation (%.2f from the antisolar point), "
       "Descartes %.2f (%.2f)\n",
       secondary, 180 - secondary, theory2, 180 - theory2);
   if (o.check_peaks_deg > 0) {
     const bool ok = std::fabs(primary - theory1) <= o.check_peaks_deg &&
                     std::fabs(secondary - theory2) <= o.check_peaks_deg;
-    std::printf("check: both within %.2f deg of Descartes: %s\n", o.check_peaks_deg,
-                ok ? "yes" : "NO");
+    say(summary, "check: both within %.2f deg of Descartes: %s\n", o.check_peaks_deg,
+        ok ? "yes" : "NO");
     return ok ? 0 : 1;
   }
   return 0;
@@ -335,6 +357,8 @@ int main(int argc, char** argv) {
   app.add_option("--check-peaks", o.check_peaks_deg,
                  "rainbow: exit 1 unless both rainbows lie within this many degrees of Descartes");
   CLI11_PARSE(app, argc, argv);
+  // A closed stdout is reported (exit 1) instead of killing the process part-way.
+  std::signal(SIGPIPE, SIG_IGN);
   if (o.scene_file.empty()) {
     const char* file = o.scene == "glass-sphere" ? "glass_sphere.json"
                        : o.scene == "prism"      ? "prism.json"
@@ -348,13 +372,23 @@ int main(int argc, char** argv) {
     o.write_to = out.staging_file(out.add_file("--out", o.out));
     Engine engine;
     std::fprintf(stderr, "device: %s\n", engine.device().describe().c_str());
-    const int code = o.scene == "glass-sphere" ? run_glass_sphere(engine, o)
-                     : o.scene == "prism"      ? run_prism(engine, o)
-                                               : run_rainbow(engine, o);
+    std::string summary;
+    const int code = o.scene == "glass-sphere" ? run_glass_sphere(engine, o, summary)
+                     : o.scene == "prism"      ? run_prism(engine, o, summary)
+                                               : run_rainbow(engine, o, summary);
     if (code == 0) out.commit();
+    // Only now: a failed commit ends in the catch below with no summary, and a summary that
+    // cannot be written (a closed pipe, a full disk) is exit 1, not a silent success.
+    std::fputs(summary.c_str(), stdout);
+    if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+      const int err = errno;
+      std::fprintf(stderr, "refract-render: error: cannot write to stdout: %s (%s was written)\n",
+                   err ? std::strerror(err) : "write error", printable(o.out).c_str());
+      return 1;
+    }
     return code;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "\nrefract-render: error: %s\n", e.what());
+    std::fprintf(stderr, "\nrefract-render: error: %s\n", printable(e.what(), true).c_str());
     return 2;
   }
 }

@@ -55,6 +55,12 @@ class REFRACT_ENGINE_API BuildError : public OpenCLError {
   std::string log_, options_, device_;
 };
 
+/// `text` as an error message may quote it: control bytes (ESC, CR, ...) and bytes that are not
+/// UTF-8 are written as \xNN, valid UTF-8 passes unchanged, so that a file name or a scene key
+/// echoed in a message cannot drive the terminal. `keep_line_breaks` keeps '\n' and '\t' (a
+/// build log's lines). Escaping twice gives the same text as once.
+REFRACT_ENGINE_API std::string printable(std::string_view text, bool keep_line_breaks = false);
+
 /// The symbolic name of an OpenCL error code ("CL_OUT_OF_RESOURCES"), or "CL_UNKNOWN_ERROR(<n>)".
 REFRACT_ENGINE_API std::string cl_error_name(int code);
 

@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cerrno>
 #include <charconv>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -20,6 +21,7 @@
 
 #include "refract/conventions.hpp"
 #include "refract/error.hpp"
+#include "refract/host_memory.hpp"
 #include "refract/npy.hpp"
 #include "refract/output_transaction.hpp"
 
@@ -28,7 +30,9 @@ namespace refract::cli {
 namespace {
 
 int fail(int code, const std::string& what) {
-  std::cerr << "refract: error: " << what << '\n';
+  // Whatever a message quotes (a file name, a scene key, a library's text) reaches the terminal
+  // escaped; the parts that escape it at the source come out the same.
+  std::cerr << "refract: error: " << printable(what, true) << '\n';
   return code;
 }
 
@@ -134,32 +138,76 @@ void require_utf8(std::string_view flag, const std::string& value) {
   }
 }
 
-std::string printable(std::string_view text) {
-  std::string out;
-  for (std::size_t k = 0; k < text.size(); ++k) {
-    const auto c = static_cast<unsigned char>(text[k]);
-    // A valid UTF-8 sequence of 2-4 bytes passes as it is; anything else that is not printable
-    // ASCII is escaped.
-    std::size_t len = c >= 0xf0 && c < 0xf5 ? 4 : c >= 0xe0 ? 3 : c >= 0xc2 && c < 0xe0 ? 2 : 0;
-    if (c >= 0x80 && len > 0 && k + len <= text.size()) {
-      bool ok = true;
-      for (std::size_t j = 1; j < len; ++j)
-        ok = ok && (static_cast<unsigned char>(text[k + j]) & 0xc0) == 0x80;
-      if (ok) {
-        out.append(text.substr(k, len));
-        k += len - 1;
-        continue;
-      }
-    }
-    if (c >= 0x20 && c < 0x7f) {
-      out += static_cast<char>(c);
-    } else {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "\\x%02x", c);
-      out += hex;
-    }
-  }
-  return out;
+void require_host_memory(std::uint64_t bytes_per_ray, std::uint64_t rays, const std::string& what) {
+  const AddressSpace memory = address_space();
+  const std::optional<std::uint64_t> left = memory.left();
+  // rays <= 2^56 (checked where counts are parsed) and a ray's arrays take under 2^7 bytes.
+  if (!left || bytes_per_ray == 0 || bytes_per_ray * rays <= *left) return;
+  throw Error(what + " need " + mebibytes(bytes_per_ray * rays) + " (" +
+              std::to_string(bytes_per_ray) + " bytes per ray) but " + memory.describe() +
+              ", leaving " + std::to_string(*left >> 20) +
+              " MiB: raise the limit or trace at most about " +
+              std::to_string(*left / bytes_per_ray) + " rays at a time");
+}
+
+void warn_if_opencl_may_run_out(std::uint64_t bytes_needed, const std::string& what) {
+  const AddressSpace memory = address_space();
+  const std::optional<std::uint64_t> left = memory.left();
+  if (!left || *left >= bytes_needed) return;
+  std::cerr << "refract: warning: " << memory.describe() << ", leaving " << (*left >> 20)
+            << " MiB; PoCL takes about " << mebibytes(bytes_needed) << " " << what
+            << ": if it aborts (PTHREAD ERROR, LLVM ERROR: out of memory, a failed assertion), "
+               "raise the limit\n";
+}
+
+namespace {
+
+char abort_text[2048];
+std::size_t abort_length = 0;
+
+extern "C" void explain_abort(int) {
+  // Async-signal-safe: only write() and _exit(). Exit 1 like every runtime failure; the output
+  // transaction's temporaries it leaves are removed by the next run of the same target.
+  ssize_t ignored = ::write(STDERR_FILENO, abort_text, abort_length);
+  (void)ignored;
+  ::_exit(exit_runtime_error);
+}
+
+}  // namespace
+
+void explain_aborts() {
+  const char* cache = std::getenv("POCL_CACHE_DIR");
+  const char* home = std::getenv("HOME");
+  const std::string cache_dir = cache != nullptr && *cache != '\0' ? std::string(cache)
+                                : home != nullptr && *home != '\0'
+                                    ? std::string(home) + "/.cache/pocl"
+                                    : std::string("PoCL's cache directory");
+  const AddressSpace memory = address_space();
+  std::string text =
+      "refract: error: aborted (SIGABRT) inside a library; the line above is its own message. "
+      "From the OpenCL driver the usual causes are: ";
+  if (memory.limit)
+    text +=
+        "too little memory for its compiler or threads ('LLVM ERROR: out of memory', "
+        "'PTHREAD ERROR'): " +
+        memory.describe() + "; PoCL takes about " + mebibytes(kPoclStartBytes) +
+        " of address space to start and " + mebibytes(kPoclBuildBytes) +
+        " more to build a kernel: raise the limit; or ";
+  else
+    text +=
+        "the compiler out of memory ('LLVM ERROR: out of memory'): free memory or trace "
+        "fewer rays; or ";
+  text +=
+      "a corrupted kernel cache ('invalid ELF header', a failed dlopen of a cached .so): "
+      "remove " +
+      printable(cache_dir) + " (PoCL rebuilds it) and run again.\n";
+  abort_length = std::min(text.size(), sizeof abort_text);
+  std::memcpy(abort_text, text.data(), abort_length);
+  struct sigaction action {};
+  action.sa_handler = explain_abort;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESETHAND;
+  ::sigaction(SIGABRT, &action, nullptr);
 }
 
 std::string join(const std::vector<std::string>& items, std::string_view separator) {
@@ -277,7 +325,11 @@ int run_guarded(const std::function<int()>& body) {
     // happened while writing the outputs.
     return fail(exit_runtime_error, e.what());
   } catch (const std::bad_alloc&) {
-    return fail(exit_runtime_error, "out of host memory (the batch is too large for this machine)");
+    const AddressSpace memory = address_space();
+    return fail(exit_runtime_error,
+                memory.limit ? "out of host memory: " + memory.describe() +
+                                   " (raise the limit or trace fewer rays at a time)"
+                             : "out of host memory (the batch is too large for this machine)");
   } catch (const std::exception& e) {
     return fail(exit_runtime_error, e.what());
   }

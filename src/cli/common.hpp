@@ -12,6 +12,8 @@
 #include <vector>
 
 #include "refract/conventions.hpp"
+#include "refract/error.hpp"
+#include "refract/host_memory.hpp"
 
 namespace refract::cli {
 
@@ -71,9 +73,26 @@ void write_stdout(std::string_view text, std::string_view written = {});
 /// Throws UsageError unless `value` (of `flag`) is valid UTF-8, which JSON output needs.
 void require_utf8(std::string_view flag, const std::string& value);
 
-/// `text` with control bytes (ESC, CR, ...) and bytes that are not UTF-8 written as \xNN:
-/// what a message may echo from a file without driving the terminal.
-std::string printable(std::string_view text);
+/// Refuses, before allocating, `rays` rays of `bytes_per_ray` that the process's memory limit
+/// (ulimit -v / -d, refract/host_memory.hpp) cannot hold: refract::Error (exit 1) saying what
+/// they need, what the limit leaves, and how many rays would fit. Nothing is refused without a
+/// limit (memory is overcommitted; a failed allocation is reported by run_guarded).
+void require_host_memory(std::uint64_t bytes_per_ray, std::uint64_t rays, const std::string& what);
+
+/// Before the OpenCL platform starts or a kernel is built: warns where the memory limit leaves
+/// less than PoCL takes for it (kPoclStartBytes, kPoclBuildBytes), since PoCL and LLVM then abort
+/// the process from inside (no catch turns that into an error). `what`: "to start ...".
+void warn_if_opencl_may_run_out(std::uint64_t bytes_needed, const std::string& what);
+inline constexpr const char* kPoclStartWhat =
+    "of address space to start (LLVM's libraries, a worker thread per core)";
+
+/// A SIGABRT from inside the OpenCL driver or its compiler (LLVM's "out of memory", PoCL's
+/// "invalid ELF header" of a corrupted kernel cache, a worker thread that could not start) is
+/// reported with its likely causes and the cache folder to remove, then exit 1. main() installs
+/// it first, and again once the platform has started: LLVM puts its own handler over it when
+/// PoCL loads it, and that one ends in SIG_DFL. The text is prepared then; the handler only
+/// writes it.
+void explain_aborts();
 
 /// "a, b, c": a list of choices for a message.
 std::string join(const std::vector<std::string>& items, std::string_view separator = ", ");

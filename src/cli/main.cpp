@@ -112,6 +112,7 @@ int main(int argc, char** argv) {
   // A closed stdout (`refract trace ... | head -1`) is reported as an error with exit 1
   // (run_subcommand) instead of killing the process by SIGPIPE part-way through its output.
   std::signal(SIGPIPE, SIG_IGN);
+  cli::explain_aborts();
   CLI::App app(
       "refract: refraction of ray batches through one interface with OpenCL (Heckbert's, "
       "Whitted's and the third formula of Heckbert's note). The device is chosen by "

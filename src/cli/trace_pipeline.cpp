@@ -982,6 +982,21 @@ class Progress {
   bool on_;
 };
 
+/// Bytes per ray that trace_as allocates once the device is open: the outputs, the directions
+/// and vector outputs in a layout other than packed, the wavelengths and Stokes inputs.
+template <class Real>
+std::uint64_t host_bytes_per_ray(Outputs wanted, Layout layout, Precision precision, bool stokes,
+                                 bool wavelengths) {
+  const bool packed = layout == Layout::packed;
+  std::uint64_t bytes = packed ? 0 : 2 * bytes_per_vector(layout, precision);
+  for (const auto& row : output_table) {
+    if (!wanted.has(row.id)) continue;
+    bytes += row.kind == ElementKind::byte ? 1 : values_per_ray(row.kind) * sizeof(Real);
+    if (row.kind == ElementKind::vector && !packed) bytes += bytes_per_vector(layout, precision);
+  }
+  return bytes + (stokes ? 4 * sizeof(Real) : 0) + (wavelengths ? sizeof(Real) : 0);
+}
+
 template <class Real>
 int trace_as(const TraceArgs& args, const Setup& setup) {
   // Everything about the flags and inputs is checked before anything is written; what depends
@@ -995,6 +1010,10 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
   }
   RaySource source;
   source.generated = args.has_generate;
+  if (args.has_generate)  // drawn in double, then rounded: both copies live at once
+    require_host_memory(6 * (sizeof(double) + sizeof(Real)), args.generate,
+                        "--generate " + std::to_string(args.generate) +
+                            ": the rays (drawn in double, then rounded)");
   Rays<Real> rays = args.has_generate ? generated_rays<Real>(args) : read_rays<Real>(args, source);
   const Layout layout = choose_layout(args, source, setup.precision);
   const std::size_t n = rays.count();
@@ -1074,13 +1093,33 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
               << '\n';
 
   if (args.has_scene) check_float_indices(args, s, setup);
+  warn_if_opencl_may_run_out(kPoclStartBytes, kPoclStartWhat);
   Engine engine;
+  explain_aborts();  // again: LLVM's own SIGABRT handler went over it as PoCL started
   if (!args.quiet) std::cerr << "refract: device: " << engine.device().describe() << '\n';
   TraceOptions options;
   options.method = setup.method;
   options.form = setup.form;
   options.precision = setup.precision;
   SceneTracer tracer(engine, s, std::move(analysis), options);
+  // The kernel is built (or taken from PoCL's cache) before the outputs are allocated, so that
+  // the compiler has the memory they will take (it aborts the process from inside LLVM where it
+  // runs out), and before the clock starts, so that the throughput is the trace's; this also
+  // refuses a tier the device lacks when n = 0.
+  Timing time;
+  warn_if_opencl_may_run_out(kPoclBuildBytes, "more to build a kernel its cache does not hold");
+  {
+    Progress progress(args, n);
+    progress.say("building the kernel...");
+    const auto build_start = std::chrono::steady_clock::now();
+    tracer.warm_up();
+    time.build_seconds = seconds_since(build_start);
+  }
+  // Under a memory limit, what is still to allocate is checked against what the limit leaves
+  // now that the device is open and the kernel built, before allocating it.
+  const std::uint64_t outputs_per_ray = host_bytes_per_ray<Real>(
+      tracer.outputs(), layout, setup.precision, args.has_stokes, !w.nm.empty());
+  require_host_memory(outputs_per_ray, n, "the outputs of " + std::to_string(n) + " rays");
 
   // The batch in the layout chosen: packed rays and outputs are the arrays themselves; other
   // layouts get their own direction arrays, decoded into the packed results after the trace.
@@ -1129,16 +1168,10 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
     }
   }
 
-  // The kernel is built (or taken from PoCL's cache) before the clock starts, so that the
-  // throughput is the trace's; this also refuses a tier the device lacks when n = 0. A batch
-  // small enough is traced a second time: the warm call is what a program calling the library
-  // in a loop gets.
-  Timing time;
+  // A batch small enough is traced a second time: the warm call is what a program calling the
+  // library in a loop gets.
   {
     Progress progress(args, n);
-    const auto build_start = std::chrono::steady_clock::now();
-    tracer.warm_up();
-    time.build_seconds = seconds_since(build_start);
     progress.say("tracing " + std::to_string(n) + " rays...");
     const auto start = std::chrono::steady_clock::now();
     tracer.trace(batch);

@@ -8,6 +8,7 @@
 #include <system_error>
 
 #include "refract/error.hpp"
+#include "refract/host_memory.hpp"
 #include "refract/opencl.hpp"
 
 namespace refract {
@@ -61,15 +62,21 @@ std::vector<std::string> registered_drivers() {
   std::string where = cache  ? "POCL_CACHE_DIR=" + *cache
                       : home ? "HOME=" + *home + " (PoCL's cache is $HOME/.cache/pocl)"
                              : std::string("HOME, which is not set");
+  // A driver also fails to start where a memory limit leaves too little address space to map
+  // its libraries (PoCL maps LLVM's): under that limit, that is the likelier cause.
+  const AddressSpace memory = address_space();
+  const std::string memory_advice =
+      memory.left() && *memory.left() < 2 * kPoclStartBytes
+          ? " A memory limit stops a driver from starting too: " + memory.describe() +
+                ", and PoCL needs about " + mebibytes(kPoclStartBytes) +
+                " of address space to start: raise the limit first."
+          : std::string();
   throw UnsupportedError(
       "no OpenCL platform initialised: " + std::to_string(drivers.size()) +
-      " driver(s) are registered (" + list +
-      ") but none started. PoCL fails to start when it cannot create its kernel cache: check "
-      "that " +
-      where +
-      " names a writable directory, or set POCL_CACHE_DIR to one; a "
-      "corrupted cache is cleared by removing that directory. OCL_ICD_DEBUG=7 shows why the "
-      "loader dropped a driver.");
+      " driver(s) are registered (" + list + ") but none started." + memory_advice +
+      " PoCL fails to start when it cannot create its kernel cache: check that " + where +
+      " names a writable directory, or set POCL_CACHE_DIR to one; a corrupted cache is cleared "
+      "by removing that directory. OCL_ICD_DEBUG=7 shows why the loader dropped a driver.");
 }
 
 struct TypeName {

@@ -1,8 +1,44 @@
 #include "refract/error.hpp"
 
+#include <cstdio>
+
 #include "refract/opencl.hpp"
 
 namespace refract {
+
+std::string printable(std::string_view text, bool keep_line_breaks) {
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t k = 0; k < text.size(); ++k) {
+    const auto c = static_cast<unsigned char>(text[k]);
+    // A valid UTF-8 sequence of 2-4 bytes passes as it is; anything else that is not printable
+    // ASCII is escaped.
+    const std::size_t len = c >= 0xf0 && c < 0xf5   ? 4
+                            : c >= 0xe0 && c < 0xf0 ? 3
+                            : c >= 0xc2 && c < 0xe0 ? 2
+                                                    : 0;
+    // C1 controls (U+0080-U+009F, CSI among them) are valid UTF-8 but drive some terminals.
+    if (len > 0 && k + len <= text.size() &&
+        !(c == 0xc2 && static_cast<unsigned char>(text[k + 1]) < 0xa0)) {
+      bool ok = true;
+      for (std::size_t j = 1; j < len; ++j)
+        ok = ok && (static_cast<unsigned char>(text[k + j]) & 0xc0) == 0x80;
+      if (ok) {
+        out.append(text.substr(k, len));
+        k += len - 1;
+        continue;
+      }
+    }
+    if ((c >= 0x20 && c < 0x7f) || (keep_line_breaks && (c == '\n' || c == '\t'))) {
+      out += static_cast<char>(c);
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+    }
+  }
+  return out;
+}
 
 std::string cl_error_name(int code) {
   switch (code) {

@@ -660,7 +660,10 @@ std::string reason(const char* what) {
 // ---- Public API ----
 
 SceneError::SceneError(std::string source, std::string pointer, const std::string& message)
-    : ArgumentError(source + ": " + (pointer.empty() ? "" : pointer + ": ") + message),
+    // The source (a path), keys in the pointer and names in the message are the user's bytes:
+    // escaped here, kept as given in source() and pointer().
+    : ArgumentError(printable(source) + ": " + (pointer.empty() ? "" : printable(pointer) + ": ") +
+                    printable(message, true)),
       source_(std::move(source)),
       pointer_(std::move(pointer)) {}
 

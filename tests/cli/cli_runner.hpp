@@ -104,7 +104,8 @@ class CliFixture : public ::testing::Test {
     for (std::string& s : env_strings) envp.push_back(s.data());
     envp.push_back(nullptr);
 
-    std::vector<std::string> argv_strings = {cli_};
+    std::vector<std::string> argv_strings = launcher_;
+    argv_strings.push_back(cli_);
     argv_strings.insert(argv_strings.end(), args.begin(), args.end());
     std::vector<char*> argv;
     for (std::string& s : argv_strings) argv.push_back(s.data());
@@ -118,8 +119,7 @@ class CliFixture : public ::testing::Test {
     posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (!cwd.empty()) posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
     pid_t pid = 0;
-    const int spawned =
-        posix_spawn(&pid, cli_.c_str(), &actions, nullptr, argv.data(), envp.data());
+    const int spawned = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), envp.data());
     posix_spawn_file_actions_destroy(&actions);
     CliResult r;
     if (spawned != 0) {
@@ -136,6 +136,8 @@ class CliFixture : public ::testing::Test {
   }
 
   std::string cli_;
+  /// Words before the binary (e.g. a shell that sets a ulimit, then `exec "$0" "$@"`).
+  std::vector<std::string> launcher_;
   fs::path root_, work_;
   int runs_ = 0;
 };

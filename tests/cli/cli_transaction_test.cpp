@@ -50,6 +50,16 @@ class CliTransaction : public CliFixture {
                env);
   }
 
+  /// `refract args...` under `ulimit -v kb`, as the issue's runs were made (the shell sets the
+  /// limit, then execs the binary).
+  CliResult run_limited(std::size_t kb, const std::vector<std::string>& args,
+                        const EnvChanges& env = {}) {
+    launcher_ = {"/bin/sh", "-c", "ulimit -v " + std::to_string(kb) + " && exec \"$0\" \"$@\""};
+    CliResult r = run(args, env);
+    launcher_.clear();
+    return r;
+  }
+
   /// Names in `dir` (hidden ones included).
   static std::set<std::string> names_in(const fs::path& dir) {
     std::set<std::string> names;
@@ -409,6 +419,33 @@ TEST_F(CliTransaction, EscapeBytesOfADtypeAreNotEchoed) {
   EXPECT_NE(r.err.find("\\x1b[2J"), std::string::npos) << r.err;
 }
 
+TEST_F(CliTransaction, SceneNamesAndPathsAreEscapedInErrors) {
+  // A scene's names are JSON strings: "\u001b" is a valid one, and reached the terminal raw.
+  const fs::path scene = work_ / "esc.json";
+  std::ofstream(scene) << R"({"interfaces": [{"name": "w", "outside": "vacuum",
+                                              "inside": "g\u001b[31m\u009b2J"}],
+                              "materials": {"g": 1.5}, "outputs": ["transmitted"]})";
+  CliResult r = run({"trace", "--generate", "4", "--scene", scene.string()});
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_EQ(r.err.find('\x1b'), std::string::npos) << "the escape byte reached the terminal";
+  EXPECT_EQ(r.err.find("\xc2\x9b"), std::string::npos) << "a C1 CSI reached the terminal";
+  EXPECT_NE(r.err.find("/interfaces/0/inside: unknown material 'g\\x1b[31m\\xc2\\x9b2J'"),
+            std::string::npos)
+      << r.err;
+  // The file's own name: not UTF-8, with an escape sequence, in a file that does not parse.
+  const fs::path bad = work_ / "s\x1b[2J\xff.json";
+  std::ofstream(bad) << "{";
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"trace", "--generate", "4", "--scene", bad.string()},
+        std::vector<std::string>{"scene", "explain", bad.string()}}) {
+    r = run(args);
+    EXPECT_EQ(r.exit_code, 2) << describe(r);
+    EXPECT_EQ(r.err.find('\x1b'), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find('\xff'), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("s\\x1b[2J\\xff.json"), std::string::npos) << r.err;
+  }
+}
+
 TEST_F(CliTransaction, SceneIndexOutsideFloatNamesTheFileAndKey) {
   const fs::path scene = work_ / "tiny.json";
   std::ofstream(scene) << R"({"interfaces": [{"name": "w", "outside": "vacuum", "inside": "g"}],
@@ -432,6 +469,104 @@ TEST_F(CliTransaction, AllocationFailureInTheCompilerIsExit1AndNoHang) {
       << r.err;
   EXPECT_FALSE(fs::exists(out));
   EXPECT_TRUE(temporaries_in(work_).empty());
+}
+
+TEST_F(CliTransaction, MemoryLimitRefusesGeneratedRaysBeforeDrawingThem) {
+  // The issue's case: 2^24 rays under ulimit -v. Before: "out of host memory (the batch is too
+  // large for this machine)" after the allocation failed, or an abort inside LLVM.
+  const fs::path out = work_ / "out";
+  const CliResult r = run_limited(600000, {"trace", "--generate", std::to_string(1 << 24), "--eta1",
+                                           "1", "--eta2", "1.5", "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_NE(r.err.find("refract: error: --generate 16777216: the rays (drawn in double, then "
+                       "rounded) need 1152 MiB (72 bytes per ray) but ulimit -v (RLIMIT_AS) "
+                       "allows 586 MiB, "),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find(": raise the limit or trace at most about "), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("refract: device:"), std::string::npos) << "the device was opened";
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_TRUE(temporaries_in(work_).empty());
+}
+
+TEST_F(CliTransaction, MemoryLimitRefusesTheOutputsBeforeAllocatingThem) {
+  // Double xyzw: 96 bytes per ray while drawing; then the outputs and the layout's copies,
+  // 177 bytes per ray (I, N, T, R as xyzw doubles, T, R packed, status), beside PoCL.
+  const fs::path out = work_ / "out";
+  const CliResult r = run_limited(
+      900000, {"trace", "--generate", std::to_string(1 << 22), "--eta1", "1", "--eta2", "1.5",
+               "--precision", "double", "--layout", "xyzw", "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_NE(r.err.find("refract: error: the outputs of 4194304 rays need 708 MiB (177 bytes per "
+                       "ray) but ulimit -v (RLIMIT_AS) allows 879 MiB, "),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_TRUE(temporaries_in(work_).empty());
+}
+
+TEST_F(CliTransaction, MemoryLimitThatStopsTheDriverIsNamed) {
+  // 150 MB: PoCL cannot map LLVM and the loader drops it ("none started"). Before: "no OpenCL
+  // platform ... apt-get install".
+  CliResult r = run_limited(150000, {"devices"});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_NE(r.err.find("no OpenCL platform initialised"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("A memory limit stops a driver from starting too: ulimit -v (RLIMIT_AS) "
+                       "allows 147 MiB, "),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find("apt-get install"), std::string::npos) << "wrong advice: " << r.err;
+  // 250 MB: PoCL starts, cannot create its worker threads and aborts from inside its start,
+  // under LLVM's signal handler ("PTHREAD ERROR", exit 134 before and still): the warning
+  // before it says why.
+  r = run_limited(250000, {"devices"});
+  EXPECT_NE(r.exit_code, 0) << describe(r);
+  EXPECT_NE(r.err.find("refract: warning: ulimit -v (RLIMIT_AS) allows 245 MiB, "),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("; PoCL takes about 300 MiB of address space to start"), std::string::npos)
+      << r.err;
+}
+
+TEST_F(CliTransaction, RealAllocationFailureInTheCompilerIsExit1) {
+  // Not injected: a fresh PoCL cache, so the compiler runs, under a limit that lets PoCL start
+  // and trace (about 310 MB here) but not build (about 525 MB). PoCL's compiler then throws
+  // std::bad_alloc (caught: the program is leaked, not released: no deadlock) or LLVM aborts
+  // (explained, exit 1).
+  const fs::path out = work_ / "out";
+  fs::create_directories(work_ / "fresh-cache");
+  const CliResult r = run_limited(
+      420000,
+      {"trace", "--generate", "1000", "--eta1", "1", "--eta2", "1.5", "--out", out.string()},
+      {{"POCL_CACHE_DIR", (work_ / "fresh-cache").string()}});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_TRUE(r.err.find("out of host memory while the OpenCL compiler built the kernel") !=
+                  std::string::npos ||
+              r.err.find("aborted (SIGABRT) inside a library") != std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(CliTransaction, CorruptedPoclCacheIsExit1NamingTheCacheToRemove) {
+  // A cached kernel that is no longer an ELF file: PoCL's dlopen fails and it aborts, every run.
+  // Before: exit 134 with PoCL's line only.
+  const fs::path cache = work_ / "pocl-cache";
+  fs::create_directories(cache);
+  ASSERT_EQ(trace(10, work_ / "first", {{"POCL_CACHE_DIR", cache.string()}}).exit_code, 0);
+  int corrupted = 0;
+  for (const auto& e : fs::recursive_directory_iterator(cache))
+    if (e.path().extension() == ".so") {
+      std::ofstream(e.path(), std::ios::binary | std::ios::trunc) << "not an ELF file";
+      ++corrupted;
+    }
+  ASSERT_GT(corrupted, 0) << "no cached kernel in " << cache;
+  const CliResult r = trace(10, work_ / "second", {{"POCL_CACHE_DIR", cache.string()}});
+  EXPECT_EQ(r.exit_code, 1) << describe(r);
+  EXPECT_NE(r.err.find("a corrupted kernel cache"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("remove " + cache.string() + " (PoCL rebuilds it) and run again"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(work_ / "second"));
 }
 
 TEST_F(CliTransaction, PlatformThatFailedToStartIsNotCalledUninstalled) {
