@@ -2,7 +2,6 @@
 // tests/data/scenes parse to what they say, and every kind of bad scene is rejected with a
 // message naming the file, the JSON pointer and the field.
 #include "refract/scene.hpp"
-#include "refract/scene_json.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -14,6 +13,8 @@
 #include <set>
 #include <string>
 #include <vector>
+
+#include "refract/scene_json.hpp"
 
 namespace {
 
@@ -383,3 +384,34 @@ TEST(SceneSpelling, RoundTrips) {
 }
 
 }  // namespace
+
+// Issue 13, item 7: a small file must not buy unbounded work; the caps are checked before any
+// material is tabulated.
+TEST(SceneLimits, InterfacesAndMaterialsBeyondTheCapsAreRefused) {
+  using refract::scene::max_interfaces;
+  using refract::scene::max_materials;
+  auto interfaces = [](std::size_t count) {
+    std::string list;
+    for (std::size_t i = 0; i < count; ++i)
+      list += std::string(i ? "," : "") + R"({"name": "f)" + std::to_string(i) +
+              R"(", "outside": "vacuum", "inside": "N-BK7"})";
+    return R"({"interfaces": [)" + list + R"(], "outputs": ["transmitted"]})";
+  };
+  EXPECT_NO_THROW((void)refract::scene::parse_text(interfaces(max_interfaces), "inline.json"));
+  SceneError e = error_of(interfaces(max_interfaces + 1));
+  EXPECT_EQ(e.pointer(), "/interfaces");
+  EXPECT_NE(std::string(e.what()).find("1025 interfaces: a scene holds at most 1024"),
+            std::string::npos)
+      << e.what();
+
+  std::string materials;
+  for (std::size_t i = 0; i <= max_materials; ++i)
+    materials += std::string(i ? "," : "") + "\"m" + std::to_string(i) + "\": 1.5";
+  e = error_of(R"({"materials": {)" + materials +
+               R"(}, "interfaces": [{"name": "f", "outside": "vacuum", "inside": "m0"}],
+                   "outputs": ["transmitted"]})");
+  EXPECT_EQ(e.pointer(), "/materials");
+  EXPECT_NE(std::string(e.what()).find("257 materials: a scene defines at most 256"),
+            std::string::npos)
+      << e.what();
+}
