@@ -60,6 +60,32 @@ class CliTransaction : public CliFixture {
     return r;
   }
 
+  /// A vendor folder holding PoCL's ICD file alone (CI's also holds Intel's runtime, whose
+  /// libraries would take address space of their own), for OCL_ICD_VENDORS; empty (the test
+  /// is skipped) where PoCL's ICD file is missing.
+  fs::path pocl_only_vendors() {
+    const char* vendors = std::getenv("OCL_ICD_VENDORS");
+    const fs::path icd =
+        fs::path(vendors != nullptr && *vendors ? vendors : "/etc/OpenCL/vendors") / "pocl.icd";
+    if (!fs::exists(icd)) return {};
+    fs::create_directories(work_ / "pocl-only");
+    if (!fs::exists(work_ / "pocl-only" / "pocl.icd"))
+      fs::copy_file(icd, work_ / "pocl-only" / "pocl.icd");
+    return work_ / "pocl-only";
+  }
+
+  /// run_limited with PoCL as the only platform.
+  CliResult run_limited_on_pocl(std::size_t kb, const std::vector<std::string>& args,
+                                EnvChanges env = {}) {
+    const fs::path vendors = pocl_only_vendors();
+    if (vendors.empty()) {
+      ADD_FAILURE() << "PoCL's pocl.icd is missing";
+      return {};
+    }
+    env.emplace_back("OCL_ICD_VENDORS", vendors.string());
+    return run_limited(kb, args, env);
+  }
+
   /// Names in `dir` (hidden ones included).
   static std::set<std::string> names_in(const fs::path& dir) {
     std::set<std::string> names;
@@ -493,7 +519,7 @@ TEST_F(CliTransaction, MemoryLimitRefusesTheOutputsBeforeAllocatingThem) {
   // Double xyzw: 96 bytes per ray while drawing; then the outputs and the layout's copies,
   // 177 bytes per ray (I, N, T, R as xyzw doubles, T, R packed, status), beside PoCL.
   const fs::path out = work_ / "out";
-  const CliResult r = run_limited(
+  const CliResult r = run_limited_on_pocl(
       900000, {"trace", "--generate", std::to_string(1 << 22), "--eta1", "1", "--eta2", "1.5",
                "--precision", "double", "--layout", "xyzw", "--out", out.string()});
   EXPECT_EQ(r.exit_code, 1) << describe(r);
@@ -508,7 +534,7 @@ TEST_F(CliTransaction, MemoryLimitRefusesTheOutputsBeforeAllocatingThem) {
 TEST_F(CliTransaction, MemoryLimitThatStopsTheDriverIsNamed) {
   // 150 MB: PoCL cannot map LLVM and the loader drops it ("none started"). Before: "no OpenCL
   // platform ... apt-get install".
-  CliResult r = run_limited(150000, {"devices"});
+  CliResult r = run_limited_on_pocl(150000, {"devices"});
   EXPECT_EQ(r.exit_code, 1) << describe(r);
   EXPECT_NE(r.err.find("no OpenCL platform initialised"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("A memory limit stops a driver from starting too: ulimit -v (RLIMIT_AS) "
@@ -519,7 +545,7 @@ TEST_F(CliTransaction, MemoryLimitThatStopsTheDriverIsNamed) {
   // 250 MB: PoCL starts, cannot create its worker threads and aborts from inside its start,
   // under LLVM's signal handler ("PTHREAD ERROR", exit 134 before and still): the warning
   // before it says why.
-  r = run_limited(250000, {"devices"});
+  r = run_limited_on_pocl(250000, {"devices"});
   EXPECT_NE(r.exit_code, 0) << describe(r);
   EXPECT_NE(r.err.find("refract: warning: ulimit -v (RLIMIT_AS) allows 245 MiB, "),
             std::string::npos)
@@ -535,7 +561,7 @@ TEST_F(CliTransaction, RealAllocationFailureInTheCompilerIsExit1) {
   // (explained, exit 1).
   const fs::path out = work_ / "out";
   fs::create_directories(work_ / "fresh-cache");
-  const CliResult r = run_limited(
+  const CliResult r = run_limited_on_pocl(
       420000,
       {"trace", "--generate", "1000", "--eta1", "1", "--eta2", "1.5", "--out", out.string()},
       {{"POCL_CACHE_DIR", (work_ / "fresh-cache").string()}});
@@ -572,14 +598,10 @@ TEST_F(CliTransaction, CorruptedPoclCacheIsExit1NamingTheCacheToRemove) {
 TEST_F(CliTransaction, PlatformThatFailedToStartIsNotCalledUninstalled) {
   // PoCL alone is registered (CI's vendor folder also holds Intel's runtime), but it cannot
   // create its kernel cache: it does not start.
-  const char* vendors = std::getenv("OCL_ICD_VENDORS");
-  const fs::path icd =
-      fs::path(vendors != nullptr && *vendors ? vendors : "/etc/OpenCL/vendors") / "pocl.icd";
-  if (!fs::exists(icd)) GTEST_SKIP() << icd << " is missing";
-  fs::create_directories(work_ / "pocl-only");
-  fs::copy_file(icd, work_ / "pocl-only" / "pocl.icd");
+  const fs::path vendors = pocl_only_vendors();
+  if (vendors.empty()) GTEST_SKIP() << "PoCL's pocl.icd is missing";
   const CliResult r = run({"devices"}, {{"POCL_CACHE_DIR", "/proc/refract-no-such-dir"},
-                                        {"OCL_ICD_VENDORS", (work_ / "pocl-only").string()}});
+                                        {"OCL_ICD_VENDORS", vendors.string()}});
   EXPECT_EQ(r.exit_code, 1) << describe(r);
   EXPECT_NE(r.err.find("no OpenCL platform initialised: 1 driver(s) are registered"),
             std::string::npos)
