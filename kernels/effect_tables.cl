@@ -29,7 +29,7 @@ typedef struct {
   uint film_layers, film_at;           // its interface's coating (REFRACT_FILM)
 } refract_ray_effects;
 
-inline refract_ray_effects ray_effects(ulong k, __global const int* interface_index,
+REFRACT_INLINE refract_ray_effects ray_effects(ulong k, __global const int* interface_index,
                                        __global const scalar_t* wavelength,
                                        __global const refract_real* table,
                                        uint interface_count) {
@@ -112,7 +112,7 @@ typedef struct {
   refract_real a, b, c, d;  // [[a, ib], [ic, d]]
 } refract_film_matrix;
 
-inline refract_film_matrix film_multiply(refract_film_matrix m, refract_film_matrix l) {
+REFRACT_INLINE refract_film_matrix film_multiply(refract_film_matrix m, refract_film_matrix l) {
   refract_film_matrix p;
   p.a = m.a * l.a - m.b * l.c;
   p.b = m.a * l.b + m.b * l.d;
@@ -121,7 +121,7 @@ inline refract_film_matrix film_multiply(refract_film_matrix m, refract_film_mat
   return p;
 }
 
-inline void film_r_t(refract_film_matrix m, refract_real eta0, refract_real etat, refract_real* r,
+REFRACT_INLINE void film_r_t(refract_film_matrix m, refract_real eta0, refract_real etat, refract_real* r,
                      refract_real* t) {
   refract_real nr = eta0 * m.a - etat * m.d, ni = eta0 * etat * m.b - m.c;
   refract_real dr = eta0 * m.a + etat * m.d, di = eta0 * etat * m.b + m.c;
@@ -132,7 +132,7 @@ inline void film_r_t(refract_film_matrix m, refract_real eta0, refract_real etat
 
 // The amplitude r = (nr + i ni)/(dr + i di) of the same quotient, and the denominator dr + i di
 // itself (t = 2 eta0/(dr + i di): its phase is that of the conjugate of the denominator).
-inline void film_amplitude(refract_film_matrix m, refract_real eta0, refract_real etat,
+REFRACT_INLINE void film_amplitude(refract_film_matrix m, refract_real eta0, refract_real etat,
                            refract_real* r_re, refract_real* r_im, refract_real* d_re,
                            refract_real* d_im) {
   refract_real nr = eta0 * m.a - etat * m.d, ni = eta0 * etat * m.b - m.c;
@@ -146,7 +146,7 @@ inline void film_amplitude(refract_film_matrix m, refract_real eta0, refract_rea
 
 // The same with an evanescent substrate (total internal reflection), eta_t = i h (h real):
 // r = (X - iY)/(X + iY), X = eta0 (A - B h), Y = C + D h, of modulus 1.
-inline void film_amplitude_evanescent(refract_film_matrix m, refract_real eta0, refract_real h,
+REFRACT_INLINE void film_amplitude_evanescent(refract_film_matrix m, refract_real eta0, refract_real h,
                                       refract_real* r_re, refract_real* r_im) {
   refract_real x = eta0 * (m.a - m.b * h), y = m.c + m.d * h;
   refract_real den = x * x + y * y;
@@ -165,7 +165,7 @@ inline void film_amplitude_evanescent(refract_film_matrix m, refract_real eta0, 
 // D_s conj(D_p) / (|D_s|^2 |D_p|^2) with D the denominators and sqrt(...) = n0 nt. Under TIR the
 // substrate's admittances are i|gt| (s) and -i nt^2/|gt| (p): the decaying wave's (phasors
 // exp(i(k.r - wt)), as polarisation.cl's cos_t = i kappa). Grazing incidence: r_s = r_p = -1.
-inline refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refract_real eta1,
+REFRACT_INLINE refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refract_real eta1,
                              refract_real eta2, refract_ray_effects fx,
                              __global const refract_real* table) {
   refract_film f = {REFRACT_R(1),  REFRACT_R(1), REFRACT_R(0),  REFRACT_R(0),
@@ -240,7 +240,7 @@ inline refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refract_real 
 
 #if REFRACT_POLARISATION
 // One ray's coating amplitudes into polarisation.cl's lanes (the one-ray build and the tail).
-inline void film_amplitudes(interface_amplitudes_x1* a, refract_film f, int coated) {
+REFRACT_INLINE void film_amplitudes(interface_amplitudes_x1* a, refract_film f, int coated) {
   a->coated = coated ? -1 : 0;
   a->rs_re = f.rs_re;
   a->rs_im = f.rs_im;

@@ -9,7 +9,7 @@
 // or R under reflect), R the mirror direction, the conductor's reflectance, eta = eta1/n and
 // cos_theta_t = 0. A ray from inside the metal (I·N > 0) is invalid input: status 2, T = R = 0,
 // every scalar 0. Lanes already invalid stay as they are.
-inline void REFRACT_FN(apply_conductor)(REFRACT_FN(ray_result) * o, refract_vec3_v i,
+REFRACT_INLINE void REFRACT_FN(apply_conductor)(REFRACT_FN(ray_result) * o, refract_vec3_v i,
                                         refract_vec3_v n, refract_real_v eta1,
                                         refract_real_v metal_n, refract_real_v metal_k,
                                         refract_mask_v metal) {
@@ -51,7 +51,7 @@ inline void REFRACT_FN(apply_conductor)(REFRACT_FN(ray_result) * o, refract_vec3
 // Beer-Lambert: the power a transmitted ray keeps over path_length (mm) in the medium it enters,
 // exp(-alpha d), alpha that medium's coefficient (1/mm): the inside's for a ray entering, the
 // outside's for one leaving. 0 where there is no T (status 1 or 2). Run after apply_conductor.
-inline void REFRACT_FN(apply_absorption)(REFRACT_FN(ray_result) * o, refract_vec3_v i,
+REFRACT_INLINE void REFRACT_FN(apply_absorption)(REFRACT_FN(ray_result) * o, refract_vec3_v i,
                                          refract_vec3_v n, refract_real_v alpha_outside,
                                          refract_real_v alpha_inside,
                                          refract_real_v path_length) {
@@ -66,7 +66,7 @@ inline void REFRACT_FN(apply_absorption)(REFRACT_FN(ray_result) * o, refract_vec
 // transmittance_s/_p the power the coating lets through; a bare interface transmits 1 - R. No T
 // (TIR, a conductor, invalid input): transmittance 0 and the reflectances as they are. The
 // directions are the bare interface's (parallel layers do not change them).
-inline void REFRACT_FN(apply_film)(REFRACT_FN(ray_result) * o, refract_real_v rs,
+REFRACT_INLINE void REFRACT_FN(apply_film)(REFRACT_FN(ray_result) * o, refract_real_v rs,
                                    refract_real_v rp, refract_real_v ts, refract_real_v tp,
                                    refract_mask_v coated) {
   refract_mask_v refracted = o->status == (refract_mask_v)(0);

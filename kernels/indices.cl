@@ -22,7 +22,7 @@
 #define REFRACT_TABLE_HEADER 4
 #define REFRACT_FORMULA_VALUES 11
 
-inline refract_real index_from_formula(__global const refract_real* f, refract_real lambda_nm) {
+REFRACT_INLINE refract_real index_from_formula(__global const refract_real* f, refract_real lambda_nm) {
   int kind = (int)f[0], terms = (int)f[1];
   refract_real l2 = lambda_nm * lambda_nm * REFRACT_R(1e-6);  // micrometres squared
   refract_real sum = REFRACT_R(0), power = REFRACT_R(1);
@@ -45,7 +45,7 @@ inline refract_real index_from_formula(__global const refract_real* f, refract_r
 
 // Sets *eta1, *eta2 for ray k; returns non-zero where the ray's interface index or wavelength is
 // invalid (out of range, or not finite).
-inline int ray_indices(ulong k, __global const int* interface_index,
+REFRACT_INLINE int ray_indices(ulong k, __global const int* interface_index,
                        __global const scalar_t* wavelength, __global const refract_real* table,
                        uint interface_count, refract_real eta1_arg, refract_real eta2_arg,
                        refract_real* eta1, refract_real* eta2) {

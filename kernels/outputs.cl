@@ -55,7 +55,7 @@
 // Rays first .. first + REFRACT_LANES - 1 of every output this build writes. store_kind:
 // REFRACT_STORE_UNALIGNED, _ALIGNED or _STREAMING (PUT, vector_io.cl); the kernel passes
 // unaligned for one ray and for 4 lanes.
-inline REFRACT_ALWAYS_INLINE void REFRACT_FN(store_outputs)(REFRACT_OUTPUT_PARAMS ulong first,
+REFRACT_INLINE REFRACT_ALWAYS_INLINE void REFRACT_FN(store_outputs)(REFRACT_OUTPUT_PARAMS ulong first,
                                                              ulong plane_stride,
                                                              REFRACT_FN(ray_result) o,
                                                              int store_kind) {

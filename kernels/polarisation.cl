@@ -18,7 +18,7 @@ typedef struct {
 } REFRACT_FN(interface_amplitudes);
 
 // A bare dielectric interface on every lane.
-inline REFRACT_FN(interface_amplitudes) REFRACT_FN(bare_amplitudes)(void) {
+REFRACT_INLINE REFRACT_FN(interface_amplitudes) REFRACT_FN(bare_amplitudes)(void) {
   REFRACT_FN(interface_amplitudes) a;
   refract_real_v zero = (refract_real_v)(0);
   a.metal = a.coated = (refract_mask_v)(0);
@@ -30,7 +30,7 @@ inline REFRACT_FN(interface_amplitudes) REFRACT_FN(bare_amplitudes)(void) {
 // The reference x axis of unit direction d: the first tangent of Duff, Burgess, Christensen et
 // al., "Building an orthonormal basis, revisited" (JCGT 2017), as Mitsuba 3's stokes_basis. It
 // depends on d alone, so a ray's Stokes vector means the same wherever the ray came from.
-inline refract_vec3_v REFRACT_FN(stokes_reference)(refract_vec3_v d) {
+REFRACT_INLINE refract_vec3_v REFRACT_FN(stokes_reference)(refract_vec3_v d) {
   refract_real_v sign = copysign((refract_real_v)(1), d.z);
   refract_real_v a = REFRACT_DIV((refract_real_v)(-1), sign + d.z);
   refract_real_v b = d.x * d.y * a;
@@ -42,7 +42,7 @@ inline refract_vec3_v REFRACT_FN(stokes_reference)(refract_vec3_v d) {
 // to d, y = d x x): with cos phi = from.to and sin phi = to.(d x from), S1' = cos 2phi S1 +
 // sin 2phi S2 and S2' = -sin 2phi S1 + cos 2phi S2 (S0, S3 are unchanged). c, s need not be
 // normalised (they are divided by c^2 + s^2); both zero leaves the vector as it is.
-inline void REFRACT_FN(stokes_rotate)(refract_real_v c, refract_real_v s, refract_real_v* s1,
+REFRACT_INLINE void REFRACT_FN(stokes_rotate)(refract_real_v c, refract_real_v s, refract_real_v* s1,
                                       refract_real_v* s2) {
   refract_real_v r2 = c * c + s * s;
   refract_mask_v none = r2 == (refract_real_v)(0);
@@ -57,7 +57,7 @@ inline void REFRACT_FN(stokes_rotate)(refract_real_v c, refract_real_v s, refrac
 // The Mueller matrix of the Jones matrix diag(a, b) in the s/p frame, acting on (S0..S3):
 // with m = (|a|^2 + |b|^2)/2, d = (|a|^2 - |b|^2)/2 and a* b = cr + i ci:
 //   S0' = m S0 + d S1, S1' = d S0 + m S1, S2' = cr S2 - ci S3, S3' = ci S2 + cr S3.
-inline void REFRACT_FN(stokes_mueller)(refract_real_v m, refract_real_v d, refract_real_v cr,
+REFRACT_INLINE void REFRACT_FN(stokes_mueller)(refract_real_v m, refract_real_v d, refract_real_v cr,
                                        refract_real_v ci, refract_real_v* s) {
   refract_real_v s0 = s[0], s1 = s[1], s2 = s[2], s3 = s[3];
   s[0] = m * s0 + d * s1;
@@ -77,7 +77,7 @@ inline void REFRACT_FN(stokes_mueller)(refract_real_v m, refract_real_v d, refra
 // (ct/(eta ci)), so S0 of R and of T add up to S0 of the incident ray. Lanes with a conductor or
 // a coating (`own`) take their amplitudes from there instead, in the same frames; a conductor
 // has no T. Invalid rays (status 2): both zero; no T (status 1): T's zero.
-inline void REFRACT_FN(apply_polarisation)(REFRACT_FN(ray_result) * o, refract_vec3_v i,
+REFRACT_INLINE void REFRACT_FN(apply_polarisation)(REFRACT_FN(ray_result) * o, refract_vec3_v i,
                                            refract_vec3_v n, refract_real_v eta1,
                                            refract_real_v eta2, refract_real_v s0,
                                            refract_real_v s1, refract_real_v s2,

@@ -59,7 +59,7 @@
 
 // One ray: indices, load, trace, store. The whole of a one-ray build, and the tail of the others
 // (which never streams).
-inline void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_real* interfaces,
+REFRACT_INLINE void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_real* interfaces,
                          uint interface_count, __global const refract_real* effect_table,
                          ulong plane_stride, refract_real eta1, refract_real eta2,
                          REFRACT_OUTPUT_PARAMS ulong k) {

@@ -33,7 +33,7 @@ typedef struct {
 // compile-time constant) is set, every lane has the same eta1 and eta2, and `terms_entering` and
 // `terms_leaving` hold the formula's index terms for (eta1, eta2) and (eta2, eta1): each lane
 // takes the one of its side, and no index is divided per ray. Otherwise they are not read.
-inline REFRACT_FN(ray_result)
+REFRACT_INLINE REFRACT_FN(ray_result)
     REFRACT_FN(trace_rays)(refract_vec3_v i, refract_vec3_v n, refract_real_v eta1,
                            refract_real_v eta2, refract_mask_v invalid, int shared_indices,
                            REFRACT_METHOD(_terms) terms_entering,

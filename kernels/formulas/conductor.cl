@@ -15,7 +15,7 @@
 // normal incidence both give ((n - eta_i)^2 + k^2)/((n + eta_i)^2 + k^2); at grazing incidence 1.
 // a^2 and b^2 of the complex cosine a + ib above (b >= 0: the transmitted wave decays into the
 // metal), each from the form that does not cancel.
-inline void REFRACT_FN(refract_conductor_cosine)(refract_real_v cos_i, refract_real_v eta_i,
+REFRACT_INLINE void REFRACT_FN(refract_conductor_cosine)(refract_real_v cos_i, refract_real_v eta_i,
                                                  refract_real_v n, refract_real_v k,
                                                  refract_real_v* a2, refract_real_v* b2,
                                                  refract_real_v* s2) {
@@ -33,7 +33,7 @@ inline void REFRACT_FN(refract_conductor_cosine)(refract_real_v cos_i, refract_r
   *b2 = t >= REFRACT_R(0) ? small : big;
 }
 
-inline void REFRACT_FN(refract_fresnel_conductor)(refract_real_v cos_i, refract_real_v eta_i,
+REFRACT_INLINE void REFRACT_FN(refract_fresnel_conductor)(refract_real_v cos_i, refract_real_v eta_i,
                                                   refract_real_v n, refract_real_v k,
                                                   refract_real_v* rs2, refract_real_v* rp2) {
   refract_real_v a2, b2, s2;
@@ -55,7 +55,7 @@ inline void REFRACT_FN(refract_fresnel_conductor)(refract_real_v cos_i, refract_
 // (the second factor is (eps cos_i - u)/(eps cos_i + u) / r_s with eps = u^2 + s^2 the relative
 // permittivity, written so that |r_p|^2 is the formula above). Phasors exp(i(k.r - wt)), so the
 // metal's n + ik has k >= 0 and b >= 0. Grazing incidence: r_s = r_p = -1, as for a dielectric.
-inline void REFRACT_FN(refract_fresnel_conductor_amplitudes)(
+REFRACT_INLINE void REFRACT_FN(refract_fresnel_conductor_amplitudes)(
     refract_real_v cos_i, refract_real_v eta_i, refract_real_v n, refract_real_v k,
     refract_real_v* rs_re, refract_real_v* rs_im, refract_real_v* rp_re, refract_real_v* rp_im) {
   refract_real_v a2, b2, s2;

@@ -7,7 +7,7 @@
 // a grazing ray between equal indices. Between equal indices there is no interface: nothing is
 // reflected at any angle (0 exactly, not the rounding of cos_i - cos_t, nor at grazing the limit 1
 // of the ratios at unequal indices).
-inline void REFRACT_FN(refract_fresnel_dielectric)(refract_real_v cos_i, refract_real_v cos_t,
+REFRACT_INLINE void REFRACT_FN(refract_fresnel_dielectric)(refract_real_v cos_i, refract_real_v cos_t,
                                                    refract_real_v eta_i, refract_real_v eta_t,
                                                    refract_real_v* rs2, refract_real_v* rp2) {
   refract_real_v a = eta_i * cos_i, b = eta_t * cos_t;
@@ -22,7 +22,7 @@ inline void REFRACT_FN(refract_fresnel_dielectric)(refract_real_v cos_i, refract
 // Schlick's approximation R0 + (1 - R0)(1 - cos)^5, R0 = ((n1 - n2)/(n1 + n2))^2. Going from the
 // denser side it must use cos(theta_t), not cos(theta_i): with cos_i its error reaches 0.94 near
 // the critical angle (docs/numerics.md, "Fresnel reflectance").
-inline refract_real_v REFRACT_FN(refract_fresnel_schlick)(refract_real_v cos_i,
+REFRACT_INLINE refract_real_v REFRACT_FN(refract_fresnel_schlick)(refract_real_v cos_i,
                                                           refract_real_v cos_t,
                                                           refract_real_v eta_i,
                                                           refract_real_v eta_t) {

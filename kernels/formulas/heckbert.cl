@@ -16,14 +16,14 @@
 #define REFRACT_HECKBERT_TEXTBOOK_TERMS(X) X(real, eta)
 REFRACT_INDEX_TERMS(refract_heckbert_textbook, REFRACT_HECKBERT_TEXTBOOK_TERMS)
 
-inline REFRACT_FN(refract_heckbert_textbook_terms)
+REFRACT_INLINE REFRACT_FN(refract_heckbert_textbook_terms)
     REFRACT_FN(refract_heckbert_textbook_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
   REFRACT_FN(refract_heckbert_textbook_terms) k;
   k.eta = REFRACT_DIV(eta_i, eta_t);
   return k;
 }
 
-inline refract_mask_v REFRACT_FN(refract_heckbert_textbook_with_terms)(
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_heckbert_textbook_terms) k,
     refract_vec3_v* t) {
   refract_real_v eta = k.eta;
@@ -37,7 +37,7 @@ inline refract_mask_v REFRACT_FN(refract_heckbert_textbook_with_terms)(
   return total_internal_reflection;
 }
 
-inline refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, refract_vec3_v n,
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, refract_vec3_v n,
                                                             refract_real_v eta_i,
                                                             refract_real_v eta_t,
                                                             refract_vec3_v* t) {
@@ -64,7 +64,7 @@ inline refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, re
 #define REFRACT_HECKBERT_STABLE_TERMS(X) X(real, eta) X(real, one_minus_eta2) X(mask, same_index)
 REFRACT_INDEX_TERMS(refract_heckbert_stable, REFRACT_HECKBERT_STABLE_TERMS)
 
-inline REFRACT_FN(refract_heckbert_stable_terms)
+REFRACT_INLINE REFRACT_FN(refract_heckbert_stable_terms)
     REFRACT_FN(refract_heckbert_stable_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
   REFRACT_FN(refract_heckbert_stable_terms) k;
   k.eta = REFRACT_DIV(eta_i, eta_t);
@@ -73,7 +73,7 @@ inline REFRACT_FN(refract_heckbert_stable_terms)
   return k;
 }
 
-inline refract_mask_v REFRACT_FN(refract_heckbert_stable_with_terms)(
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_stable_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_heckbert_stable_terms) k,
     refract_vec3_v* t) {
   REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
@@ -93,13 +93,12 @@ inline refract_mask_v REFRACT_FN(refract_heckbert_stable_with_terms)(
       fmax(REFRACT_SQRT(fmax(cos2_theta_t, REFRACT_R(0))), REFRACT_R(8) * REFRACT_REAL_EPSILON);
   refract_vec3_v refracted = REFRACT_FN(refract_fma3)(g.normal, -c2, eta_tangential);
   *t = REFRACT_FN(refract_zero_where3)(
-      REFRACT_FN(refract_select3)(refracted, REFRACT_FN(refract_unchanged_direction)(i, g),
-                                  k.same_index),
+      REFRACT_FN(refract_unchanged_where)(refracted, i, g, k.same_index),
       total_internal_reflection);
   return total_internal_reflection;
 }
 
-inline refract_mask_v REFRACT_FN(refract_heckbert_stable)(refract_vec3_v i, refract_vec3_v n,
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_stable)(refract_vec3_v i, refract_vec3_v n,
                                                           refract_real_v eta_i,
                                                           refract_real_v eta_t, refract_vec3_v* t) {
   return REFRACT_FN(refract_heckbert_stable_with_terms)(

@@ -14,14 +14,14 @@
 #define REFRACT_OTHER_TEXTBOOK_TERMS(X) X(real, n_ratio)
 REFRACT_INDEX_TERMS(refract_other_textbook, REFRACT_OTHER_TEXTBOOK_TERMS)
 
-inline REFRACT_FN(refract_other_textbook_terms)
+REFRACT_INLINE REFRACT_FN(refract_other_textbook_terms)
     REFRACT_FN(refract_other_textbook_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
   REFRACT_FN(refract_other_textbook_terms) k;
   k.n_ratio = REFRACT_DIV(eta_t, eta_i);
   return k;
 }
 
-inline refract_mask_v REFRACT_FN(refract_other_textbook_with_terms)(
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_other_textbook_terms) k,
     refract_vec3_v* t) {
   refract_real_v n_ratio = k.n_ratio;
@@ -35,7 +35,7 @@ inline refract_mask_v REFRACT_FN(refract_other_textbook_with_terms)(
   return total_internal_reflection;
 }
 
-inline refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refract_vec3_v n,
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refract_vec3_v n,
                                                          refract_real_v eta_i, refract_real_v eta_t,
                                                          refract_vec3_v* t) {
   return REFRACT_FN(refract_other_textbook_with_terms)(
@@ -59,7 +59,7 @@ inline refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refra
   X(real, n_ratio) X(real, n2_minus_1) X(real, inverse_n) X(mask, same_index)
 REFRACT_INDEX_TERMS(refract_other_stable, REFRACT_OTHER_STABLE_TERMS)
 
-inline REFRACT_FN(refract_other_stable_terms)
+REFRACT_INLINE REFRACT_FN(refract_other_stable_terms)
     REFRACT_FN(refract_other_stable_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
   REFRACT_FN(refract_other_stable_terms) k;
   refract_real_v ratio = REFRACT_DIV(eta_t, eta_i);
@@ -72,7 +72,7 @@ inline REFRACT_FN(refract_other_stable_terms)
   return k;
 }
 
-inline refract_mask_v REFRACT_FN(refract_other_stable_with_terms)(
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_other_stable_terms) k,
     refract_vec3_v* t) {
   REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
@@ -94,13 +94,12 @@ inline refract_mask_v REFRACT_FN(refract_other_stable_with_terms)(
   // ratio is beyond what the precision resolves: report it rather than return a zero vector.
   total_internal_reflection |= REFRACT_FN(refract_is_zero3)(refracted) & !k.same_index;
   *t = REFRACT_FN(refract_zero_where3)(
-      REFRACT_FN(refract_select3)(refracted, REFRACT_FN(refract_unchanged_direction)(i, g),
-                                  k.same_index),
+      REFRACT_FN(refract_unchanged_where)(refracted, i, g, k.same_index),
       total_internal_reflection);
   return total_internal_reflection;
 }
 
-inline refract_mask_v REFRACT_FN(refract_other_stable)(refract_vec3_v i, refract_vec3_v n,
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable)(refract_vec3_v i, refract_vec3_v n,
                                                        refract_real_v eta_i, refract_real_v eta_t,
                                                        refract_vec3_v* t) {
   return REFRACT_FN(refract_other_stable_with_terms)(

@@ -13,14 +13,14 @@
 #define REFRACT_WHITTED_TEXTBOOK_TERMS(X) X(real, n_ratio)
 REFRACT_INDEX_TERMS(refract_whitted_textbook, REFRACT_WHITTED_TEXTBOOK_TERMS)
 
-inline REFRACT_FN(refract_whitted_textbook_terms)
+REFRACT_INLINE REFRACT_FN(refract_whitted_textbook_terms)
     REFRACT_FN(refract_whitted_textbook_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
   REFRACT_FN(refract_whitted_textbook_terms) k;
   k.n_ratio = REFRACT_DIV(eta_t, eta_i);
   return k;
 }
 
-inline refract_mask_v REFRACT_FN(refract_whitted_textbook_with_terms)(
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_textbook_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_whitted_textbook_terms) k,
     refract_vec3_v* t) {
   refract_real_v n_ratio = k.n_ratio;
@@ -39,7 +39,7 @@ inline refract_mask_v REFRACT_FN(refract_whitted_textbook_with_terms)(
   return total_internal_reflection;
 }
 
-inline refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_v i, refract_vec3_v n,
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_v i, refract_vec3_v n,
                                                            refract_real_v eta_i,
                                                            refract_real_v eta_t,
                                                            refract_vec3_v* t) {
@@ -64,7 +64,7 @@ inline refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_v i, ref
   X(real, sigma) X(real, sigma2) X(real, sigma2_n2) X(real, sigma_n) X(real, k) X(mask, same_index)
 REFRACT_INDEX_TERMS(refract_whitted_stable, REFRACT_WHITTED_STABLE_TERMS)
 
-inline REFRACT_FN(refract_whitted_stable_terms)
+REFRACT_INLINE REFRACT_FN(refract_whitted_stable_terms)
     REFRACT_FN(refract_whitted_stable_index_terms)(refract_real_v eta_i, refract_real_v eta_t) {
   REFRACT_FN(refract_whitted_stable_terms) terms;
   refract_mask_v into_denser = eta_t > eta_i;
@@ -83,7 +83,7 @@ inline REFRACT_FN(refract_whitted_stable_terms)
   return terms;
 }
 
-inline refract_mask_v REFRACT_FN(refract_whitted_stable_with_terms)(
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_stable_with_terms)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_whitted_stable_terms) terms,
     refract_vec3_v* t) {
   REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
@@ -107,13 +107,12 @@ inline refract_mask_v REFRACT_FN(refract_whitted_stable_with_terms)(
   total_internal_reflection |= !(t_length2 > REFRACT_R(0));
   refract_vec3_v refracted = REFRACT_FN(refract_div3)(t_prime, REFRACT_SQRT(t_length2));
   *t = REFRACT_FN(refract_zero_where3)(
-      REFRACT_FN(refract_select3)(refracted, REFRACT_FN(refract_unchanged_direction)(i, g),
-                                  terms.same_index),
+      REFRACT_FN(refract_unchanged_where)(refracted, i, g, terms.same_index),
       total_internal_reflection);
   return total_internal_reflection;
 }
 
-inline refract_mask_v REFRACT_FN(refract_whitted_stable)(refract_vec3_v i, refract_vec3_v n,
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_stable)(refract_vec3_v i, refract_vec3_v n,
                                                          refract_real_v eta_i, refract_real_v eta_t,
                                                          refract_vec3_v* t) {
   return REFRACT_FN(refract_whitted_stable_with_terms)(

@@ -11,12 +11,12 @@
 #define REFRACT_LAYOUT_ALIGNED(plane_stride) 1
 
 #if REFRACT_LANES == 1
-inline refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulong plane_stride) {
+REFRACT_INLINE refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulong plane_stride) {
   float3 v = vload_half3(k, p);
   return refract_make_vec3_x1((refract_real)v.x, (refract_real)v.y, (refract_real)v.z);
 }
 
-inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
+REFRACT_INLINE void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
                           int store_kind) {
   vstore_half3_rte((float3)((float)v.x, (float)v.y, (float)v.z), k, p);
 }
@@ -24,7 +24,7 @@ inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, 
 #elif REFRACT_LANES == 4
 // Three 4-wide loads, transposed in registers (vector_io.cl). 4 lanes never stream (16-byte
 // stores: slower).
-inline refract_vec3_x4 load_rays_x4(__global const vec_store_t* p, ulong first,
+REFRACT_INLINE refract_vec3_x4 load_rays_x4(__global const vec_store_t* p, ulong first,
                                     ulong plane_stride) {
   __global const vec_store_t* q = p + 3 * first;
   rays4 r = interleaved_to_lanes4(refract_convert_real4(vload_half4(0, q)),
@@ -33,7 +33,7 @@ inline refract_vec3_x4 load_rays_x4(__global const vec_store_t* p, ulong first,
   return refract_make_vec3_x4(r.x, r.y, r.z);
 }
 
-inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stride,
+REFRACT_INLINE void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stride,
                           refract_vec3_x4 v, int store_kind) {
   __global vec_store_t* q = p + 3 * first;
   vstore_half4_rte(convert_float4(interleaved4_0(v.x, v.y, v.z)), 0, q);
@@ -42,7 +42,7 @@ inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stri
 }
 
 #elif REFRACT_LANES == 8
-inline refract_vec3_x8 load_rays_x8(__global const vec_store_t* p, ulong first,
+REFRACT_INLINE refract_vec3_x8 load_rays_x8(__global const vec_store_t* p, ulong first,
                                     ulong plane_stride) {
   __global const vec_store_t* q = p + 3 * first;
   rays8 r = interleaved_to_lanes8(refract_convert_real8(vload_half8(0, q)),
@@ -51,7 +51,7 @@ inline refract_vec3_x8 load_rays_x8(__global const vec_store_t* p, ulong first,
   return refract_make_vec3_x8(r.x, r.y, r.z);
 }
 
-inline void store_rays_x8(__global vec_store_t* p, ulong first, ulong plane_stride,
+REFRACT_INLINE void store_rays_x8(__global vec_store_t* p, ulong first, ulong plane_stride,
                           refract_vec3_x8 v, int store_kind) {
   __global vec_store_t* q = p + 3 * first;
   vstore_half8_rte(convert_float8(interleaved8_0(v.x, v.y, v.z)), 0, q);
@@ -61,7 +61,7 @@ inline void store_rays_x8(__global vec_store_t* p, ulong first, ulong plane_stri
 
 #elif REFRACT_LANES == 16
 // Two groups of eight rays, the second 24 values on.
-inline refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first,
+REFRACT_INLINE refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first,
                                       ulong plane_stride) {
   __global const vec_store_t* q = p + 3 * first;
   rays8 g0 = interleaved_to_lanes8(refract_convert_real8(vload_half8(0, q)),
@@ -74,7 +74,7 @@ inline refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first
                                (refract_real16)(g0.z, g1.z));
 }
 
-inline void store_rays_x16(__global vec_store_t* p, ulong first, ulong plane_stride,
+REFRACT_INLINE void store_rays_x16(__global vec_store_t* p, ulong first, ulong plane_stride,
                            refract_vec3_x16 v, int store_kind) {
   __global vec_store_t* q = p + 3 * first;
   vstore_half8_rte(convert_float8(interleaved8_0(v.x.lo, v.y.lo, v.z.lo)), 0, q);

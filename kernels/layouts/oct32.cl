@@ -8,13 +8,13 @@
 #define RAY_ELEMENTS 1
 #define REFRACT_LAYOUT_ALIGNED(plane_stride) 1
 
-inline refract_vec3_v REFRACT_FN(load_rays)(__global const vec_store_t* p, ulong first,
+REFRACT_INLINE refract_vec3_v REFRACT_FN(load_rays)(__global const vec_store_t* p, ulong first,
                                             ulong plane_stride) {
   return REFRACT_FN(refract_oct32_decode)(refract_vload_v(0, p + first));
 }
 
 // Streams or stores aligned (by `store_kind`) from 8 lanes up (PUT_RAYS_V).
-inline void REFRACT_FN(store_rays)(__global vec_store_t* p, ulong first, ulong plane_stride,
+REFRACT_INLINE void REFRACT_FN(store_rays)(__global vec_store_t* p, ulong first, ulong plane_stride,
                                    refract_vec3_v v, int store_kind) {
   PUT_RAYS_V(uint, REFRACT_FN(refract_oct32_encode)(v), p + first);
 }

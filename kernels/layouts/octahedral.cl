@@ -4,7 +4,7 @@
 // which T and R take under total internal reflection or invalid input.
 #define REFRACT_OCT_ZERO 0x80008000u
 
-inline refract_vec3_v REFRACT_FN(refract_oct32_decode)(refract_uint_v code) {
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_oct32_decode)(refract_uint_v code) {
   refract_real_v u =
       fmax(refract_convert_real_v(refract_as_int_v(code << 16) >> 16) * REFRACT_R(1.0 / 32767),
            REFRACT_R(-1));
@@ -23,7 +23,7 @@ inline refract_vec3_v REFRACT_FN(refract_oct32_decode)(refract_uint_v code) {
       d, zero, refract_int_mask_v(code == (refract_uint_v)(REFRACT_OCT_ZERO)));
 }
 
-inline refract_uint_v REFRACT_FN(refract_oct32_encode)(refract_vec3_v d) {
+REFRACT_INLINE refract_uint_v REFRACT_FN(refract_oct32_encode)(refract_vec3_v d) {
   refract_real_v l1 = fabs(d.x) + fabs(d.y) + fabs(d.z);
   refract_mask_v zero = !(l1 > REFRACT_R(0));
   l1 = zero ? REFRACT_R(1) : l1;

@@ -12,12 +12,12 @@
 #if REFRACT_LANES == 1
 // One ray indexes each plane (p[plane_stride + k], not (p + plane_stride)[k]): the tail loop keeps
 // the code it was measured with.
-inline refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulong plane_stride) {
+REFRACT_INLINE refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulong plane_stride) {
   return refract_make_vec3_x1((refract_real)p[k], (refract_real)p[plane_stride + k],
                               (refract_real)p[2 * plane_stride + k]);
 }
 
-inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
+REFRACT_INLINE void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
                           int store_kind) {
   p[k] = (refract_store_t)v.x;
   p[plane_stride + k] = (refract_store_t)v.y;
@@ -25,7 +25,7 @@ inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, 
 }
 
 #else
-inline refract_vec3_v REFRACT_FN(load_rays)(__global const vec_store_t* p, ulong first,
+REFRACT_INLINE refract_vec3_v REFRACT_FN(load_rays)(__global const vec_store_t* p, ulong first,
                                             ulong plane_stride) {
   return REFRACT_FN(refract_make_vec3)(
       refract_convert_real_v(refract_vload_v(0, p + first)),
@@ -34,7 +34,7 @@ inline refract_vec3_v REFRACT_FN(load_rays)(__global const vec_store_t* p, ulong
 }
 
 // Streams or stores aligned (by `store_kind`) from 8 lanes up (PUT_RAYS_V).
-inline void REFRACT_FN(store_rays)(__global vec_store_t* p, ulong first, ulong plane_stride,
+REFRACT_INLINE void REFRACT_FN(store_rays)(__global vec_store_t* p, ulong first, ulong plane_stride,
                                    refract_vec3_v v, int store_kind) {
   PUT_RAYS_V(refract_store_t, refract_convert_store_v(v.x), p + first);
   PUT_RAYS_V(refract_store_t, refract_convert_store_v(v.y), p + plane_stride + first);

@@ -79,7 +79,7 @@ typedef struct {
 } rays8;
 
 // Four interleaved rays (x0 y0 z0 x1)(y1 z1 x2 y2)(z2 x3 y3 z3) -> x, y, z of the four.
-inline rays4 interleaved_to_lanes4(refract_real4 a, refract_real4 b, refract_real4 c) {
+REFRACT_INLINE rays4 interleaved_to_lanes4(refract_real4 a, refract_real4 b, refract_real4 c) {
   rays4 r;
   r.x = (refract_real4)(a.s0, a.s3, b.s2, c.s1);
   r.y = (refract_real4)(a.s1, b.s0, b.s3, c.s2);
@@ -89,13 +89,13 @@ inline rays4 interleaved_to_lanes4(refract_real4 a, refract_real4 b, refract_rea
 
 // And back: values 0-3, 4-7 and 8-11 of the interleaved form, one function each so that a store
 // of each is written as one expression (as the stores were measured).
-inline refract_real4 interleaved4_0(refract_real4 x, refract_real4 y, refract_real4 z) {
+REFRACT_INLINE refract_real4 interleaved4_0(refract_real4 x, refract_real4 y, refract_real4 z) {
   return (refract_real4)(x.s0, y.s0, z.s0, x.s1);
 }
-inline refract_real4 interleaved4_1(refract_real4 x, refract_real4 y, refract_real4 z) {
+REFRACT_INLINE refract_real4 interleaved4_1(refract_real4 x, refract_real4 y, refract_real4 z) {
   return (refract_real4)(y.s1, z.s1, x.s2, y.s2);
 }
-inline refract_real4 interleaved4_2(refract_real4 x, refract_real4 y, refract_real4 z) {
+REFRACT_INLINE refract_real4 interleaved4_2(refract_real4 x, refract_real4 y, refract_real4 z) {
   return (refract_real4)(z.s2, x.s3, y.s3, z.s3);
 }
 
@@ -103,7 +103,7 @@ inline refract_real4 interleaved4_2(refract_real4 x, refract_real4 y, refract_re
 // on AVX-512 (component swizzles joined in a vector literal compiled to several times more
 // permutes). 16 lanes take two groups. No private arrays here or in the layouts: PoCL turns an
 // array it cannot keep in registers into one copy per work-item of the work-group (on the stack).
-inline rays8 interleaved_to_lanes8(refract_real8 a, refract_real8 b, refract_real8 c) {
+REFRACT_INLINE rays8 interleaved_to_lanes8(refract_real8 a, refract_real8 b, refract_real8 c) {
   rays8 r;
   r.x = SHUFFLE8(SHUFFLE8(a, b, 0, 3, 6, 9, 12, 15, 0, 0), c, 0, 1, 2, 3, 4, 5, 10, 13);
   r.y = SHUFFLE8(SHUFFLE8(a, b, 1, 4, 7, 10, 13, 0, 0, 0), c, 0, 1, 2, 3, 4, 8, 11, 14);
@@ -112,20 +112,20 @@ inline rays8 interleaved_to_lanes8(refract_real8 a, refract_real8 b, refract_rea
 }
 
 // And back: values 0-7, 8-15 and 16-23 of the interleaved form.
-inline refract_real8 interleaved8_0(refract_real8 x, refract_real8 y, refract_real8 z) {
+REFRACT_INLINE refract_real8 interleaved8_0(refract_real8 x, refract_real8 y, refract_real8 z) {
   return SHUFFLE8(SHUFFLE8(x, y, 0, 8, 0, 1, 9, 0, 2, 10), z, 0, 1, 8, 3, 4, 9, 6, 7);
 }
-inline refract_real8 interleaved8_1(refract_real8 x, refract_real8 y, refract_real8 z) {
+REFRACT_INLINE refract_real8 interleaved8_1(refract_real8 x, refract_real8 y, refract_real8 z) {
   return SHUFFLE8(SHUFFLE8(x, y, 0, 3, 11, 0, 4, 12, 0, 5), z, 10, 1, 2, 11, 4, 5, 12, 7);
 }
-inline refract_real8 interleaved8_2(refract_real8 x, refract_real8 y, refract_real8 z) {
+REFRACT_INLINE refract_real8 interleaved8_2(refract_real8 x, refract_real8 y, refract_real8 z) {
   return SHUFFLE8(SHUFFLE8(x, y, 13, 0, 6, 14, 0, 7, 15, 0), z, 0, 13, 2, 3, 14, 5, 6, 15);
 }
 
 // Eight rays interleaved in the storage type at q (packed), stored by `store_kind`. The
 // 16-lane store calls it once per group of eight: written inline, the two groups compile to other
 // code than was measured.
-inline void store_interleaved8(__global refract_store_t* q, refract_real8 x, refract_real8 y,
+REFRACT_INLINE void store_interleaved8(__global refract_store_t* q, refract_real8 x, refract_real8 y,
                                refract_real8 z, int store_kind) {
   PUT(8, refract_store_t, refract_convert_store8(interleaved8_0(x, y, z)), 0, q);
   PUT(8, refract_store_t, refract_convert_store8(interleaved8_1(x, y, z)), 1, q);
@@ -140,7 +140,7 @@ typedef struct {
   float16 x, y, z;
 } rays16f;
 
-inline rays16f interleaved_to_lanes16f(float16 a, float16 b, float16 c) {
+REFRACT_INLINE rays16f interleaved_to_lanes16f(float16 a, float16 b, float16 c) {
   rays16f r;
   r.x = SHUFFLE16(SHUFFLE16(a, b, 0, 3, 6, 9, 12, 15, 18, 21, 24, 27, 30, 0, 0, 0, 0, 0), c, 0, 1,
                   2, 3, 4, 5, 6, 7, 8, 9, 10, 17, 20, 23, 26, 29);
@@ -152,7 +152,7 @@ inline rays16f interleaved_to_lanes16f(float16 a, float16 b, float16 c) {
 }
 
 // Values 0-15, 16-31 and 32-47 of the interleaved form of x, y, z, stored at q by `store_kind`.
-inline void store_interleaved16f(__global float* q, float16 x, float16 y, float16 z,
+REFRACT_INLINE void store_interleaved16f(__global float* q, float16 x, float16 y, float16 z,
                                  int store_kind) {
   PUT(16, float,
       SHUFFLE16(SHUFFLE16(x, y, 0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5), z, 0, 1, 16,

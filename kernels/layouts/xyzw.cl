@@ -11,12 +11,12 @@
 #define REFRACT_LAYOUT_ALIGNED(plane_stride) 1
 
 #if REFRACT_LANES == 1
-inline refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulong plane_stride) {
+REFRACT_INLINE refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulong plane_stride) {
   __global const vec_store_t* q = p + RAY_ELEMENTS * k;
   return refract_make_vec3_x1((refract_real)q[0], (refract_real)q[1], (refract_real)q[2]);
 }
 
-inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
+REFRACT_INLINE void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, refract_vec3_x1 v,
                           int store_kind) {
   __global vec_store_t* q = p + RAY_ELEMENTS * k;
   q[0] = (refract_store_t)v.x;
@@ -27,7 +27,7 @@ inline void store_rays_x1(__global vec_store_t* p, ulong k, ulong plane_stride, 
 
 #elif REFRACT_LANES == 4
 // One ray per 4-wide load. 4 lanes never stream (16-byte stores: slower).
-inline refract_vec3_x4 load_rays_x4(__global const vec_store_t* p, ulong first,
+REFRACT_INLINE refract_vec3_x4 load_rays_x4(__global const vec_store_t* p, ulong first,
                                     ulong plane_stride) {
   __global const vec_store_t* q = p + 4 * first;
   refract_real4 a = refract_convert_real4(vload4(0, q)), b = refract_convert_real4(vload4(1, q));
@@ -37,7 +37,7 @@ inline refract_vec3_x4 load_rays_x4(__global const vec_store_t* p, ulong first,
                               (refract_real4)(a.s2, b.s2, c.s2, d.s2));
 }
 
-inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stride,
+REFRACT_INLINE void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stride,
                           refract_vec3_x4 v, int store_kind) {
   __global vec_store_t* q = p + 4 * first;
   vstore4(refract_convert_store4((refract_real4)(v.x.s0, v.y.s0, v.z.s0, 0)), 0, q);
@@ -48,7 +48,7 @@ inline void store_rays_x4(__global vec_store_t* p, ulong first, ulong plane_stri
 
 #elif REFRACT_LANES == 8
 // Two rays per 8-wide load, picked apart by two-source shuffles (one permute each).
-inline refract_vec3_x8 load_rays_x8(__global const vec_store_t* p, ulong first,
+REFRACT_INLINE refract_vec3_x8 load_rays_x8(__global const vec_store_t* p, ulong first,
                                     ulong plane_stride) {
   __global const vec_store_t* q = p + 4 * first;
   refract_real8 a = refract_convert_real8(vload8(0, q)), b = refract_convert_real8(vload8(1, q));
@@ -61,7 +61,7 @@ inline refract_vec3_x8 load_rays_x8(__global const vec_store_t* p, ulong first,
 #undef XYZW_PICK
 }
 
-inline void store_rays_x8(__global vec_store_t* p, ulong first, ulong plane_stride,
+REFRACT_INLINE void store_rays_x8(__global vec_store_t* p, ulong first, ulong plane_stride,
                           refract_vec3_x8 v, int store_kind) {
   __global vec_store_t* q = p + 4 * first;
   // xy = x0 y0 x1 y1 ..., z0 = z0 0 z1 0 ...: then two rays (8 values) at a time.
@@ -83,7 +83,7 @@ inline void store_rays_x8(__global vec_store_t* p, ulong first, ulong plane_stri
 #elif REFRACT_LANES == 16
 // Four rays per 16-wide load; component swizzles joined in vector literals (measured slower than
 // the 8-lane shuffles above, see the top of the file).
-inline refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first,
+REFRACT_INLINE refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first,
                                       ulong plane_stride) {
   __global const vec_store_t* q = p + 4 * first;
   refract_real16 a = refract_convert_real16(vload16(0, q)),
@@ -95,7 +95,7 @@ inline refract_vec3_x16 load_rays_x16(__global const vec_store_t* p, ulong first
                                (refract_real16)(a.s26ae, b.s26ae, c.s26ae, d.s26ae));
 }
 
-inline void store_rays_x16(__global vec_store_t* p, ulong first, ulong plane_stride,
+REFRACT_INLINE void store_rays_x16(__global vec_store_t* p, ulong first, ulong plane_stride,
                            refract_vec3_x16 v, int store_kind) {
   __global vec_store_t* q = p + 4 * first;
   PUT(16, refract_store_t,

@@ -29,6 +29,8 @@
 #undef refract_as_real_v
 #undef refract_convert_double_v
 #undef refract_wide_mask_v
+#undef refract_any_v
+#undef refract_all_v
 // One lane is the plain scalar: its types and conversions have no lane count in their names.
 #if REFRACT_LANES == 1
 #define refract_real_v refract_real
@@ -52,6 +54,10 @@
 #define refract_as_real_v(x) refract_as_real1(x)
 #define refract_convert_double_v(x) ((double)(x))
 #define refract_wide_mask_v(x) (x)
+// Whether any (every) lane of a mask is set, as a scalar condition: a branch for the whole lane
+// set. Scalar comparisons give 1, vector ones -1 (any() and all() test the sign bit).
+#define refract_any_v(m) ((m) != 0)
+#define refract_all_v(m) ((m) != 0)
 #elif REFRACT_LANES == 4 || REFRACT_LANES == 8 || REFRACT_LANES == 16
 // REFRACT_PASTE(refract_real, 8) is refract_real8, and so on: the lane count names the vector
 // types.
@@ -75,6 +81,8 @@
 #define refract_convert_uchar_v(x) REFRACT_PASTE(convert_uchar, REFRACT_LANES)(x)
 #define refract_as_real_v(x) REFRACT_PASTE(refract_as_real, REFRACT_LANES)(x)
 #define refract_convert_double_v(x) REFRACT_PASTE(convert_double, REFRACT_LANES)(x)
+#define refract_any_v(m) any(m)
+#define refract_all_v(m) all(m)
 // A comparison of double lanes (long lanes) as the lane set's mask.
 #ifdef REFRACT_COMPUTE_DOUBLE
 #define refract_wide_mask_v(x) (x)

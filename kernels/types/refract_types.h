@@ -5,6 +5,15 @@
 //                           half-storage layout)
 //   REFRACT_COMPUTE_DOUBLE  arithmetic in double (the "mixed" and "double" tiers)
 //   REFRACT_FAST            native_sqrt (the "float-fast" tier, with finite and unsafe math)
+// Every kernel function is inlined into the batch kernel: PoCL 3.1's inliner left some of the
+// larger 16-lane functions (the geometry of incidence, trace_rays) as calls, which passed their
+// vectors through memory, kept results nobody reads, and computed the geometry twice (measured:
+// docs/benchmark.md, "What stability costs").
+// A program that includes refract_device.h may define REFRACT_INLINE first (e.g. as `inline`
+// for a compiler without the attribute).
+#ifndef REFRACT_INLINE
+#define REFRACT_INLINE inline __attribute__((always_inline))
+#endif
 #if defined(REFRACT_STORAGE_DOUBLE) || defined(REFRACT_COMPUTE_DOUBLE) || defined(cl_khr_fp64)
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 #endif
@@ -33,6 +42,7 @@ typedef ulong16 refract_bits16;
 #define REFRACT_REAL_MAGNITUDE_MASK 0x7ffffffffffffffful
 // Exponent bits of 2^-1022, of 2^1022 and of 2^1023 (twice the bias), for refract_rescale_pow2.
 #define REFRACT_REAL_EPSILON DBL_EPSILON
+#define REFRACT_REAL_MIN DBL_MIN
 #define REFRACT_REAL_EXPONENT_ONE 0x0010000000000000ul
 #define REFRACT_REAL_EXPONENT_TOP 0x7fd0000000000000ul
 #define REFRACT_REAL_TWO_BIAS 0x7fe0000000000000ul
@@ -72,6 +82,7 @@ typedef uint16 refract_bits16;
 #define REFRACT_REAL_EXPONENT_MASK 0x7f800000u
 #define REFRACT_REAL_MAGNITUDE_MASK 0x7fffffffu
 #define REFRACT_REAL_EPSILON FLT_EPSILON
+#define REFRACT_REAL_MIN FLT_MIN
 #define REFRACT_REAL_EXPONENT_ONE 0x00800000u
 #define REFRACT_REAL_EXPONENT_TOP 0x7e800000u
 #define REFRACT_REAL_TWO_BIAS 0x7f000000u
@@ -164,7 +175,7 @@ typedef float16 refract_store_t16;
   typedef struct {                                                                           \
     TERMS(REFRACT_TERM_MEMBER)                                                               \
   } REFRACT_FN(formula##_terms);                                                             \
-  inline REFRACT_FN(formula##_terms) REFRACT_FN(formula##_select_terms)(                     \
+  REFRACT_INLINE REFRACT_FN(formula##_terms) REFRACT_FN(formula##_select_terms)(                     \
       REFRACT_FN(formula##_terms) a, REFRACT_FN(formula##_terms) b, refract_mask_v take_b) { \
     REFRACT_FN(formula##_terms) r;                                                           \
     TERMS(REFRACT_TERM_SELECT)                                                               \

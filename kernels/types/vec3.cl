@@ -4,7 +4,7 @@ typedef struct {
   refract_real_v x, y, z;
 } refract_vec3_v;
 
-inline refract_vec3_v REFRACT_FN(refract_make_vec3)(refract_real_v x, refract_real_v y,
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_make_vec3)(refract_real_v x, refract_real_v y,
                                                     refract_real_v z) {
   refract_vec3_v v;
   v.x = x;
@@ -12,26 +12,26 @@ inline refract_vec3_v REFRACT_FN(refract_make_vec3)(refract_real_v x, refract_re
   v.z = z;
   return v;
 }
-inline refract_real_v REFRACT_FN(refract_dot3)(refract_vec3_v a, refract_vec3_v b) {
+REFRACT_INLINE refract_real_v REFRACT_FN(refract_dot3)(refract_vec3_v a, refract_vec3_v b) {
   return a.x * b.x + a.y * b.y + a.z * b.z;
 }
-inline refract_vec3_v REFRACT_FN(refract_scale3)(refract_vec3_v a, refract_real_v s) {
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_scale3)(refract_vec3_v a, refract_real_v s) {
   return REFRACT_FN(refract_make_vec3)(a.x * s, a.y * s, a.z * s);
 }
-inline refract_vec3_v REFRACT_FN(refract_neg3)(refract_vec3_v a) {
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_neg3)(refract_vec3_v a) {
   return REFRACT_FN(refract_make_vec3)(-a.x, -a.y, -a.z);
 }
 // a * s + b, one fused multiply-add per component.
-inline refract_vec3_v REFRACT_FN(refract_fma3)(refract_vec3_v a, refract_real_v s,
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_fma3)(refract_vec3_v a, refract_real_v s,
                                                refract_vec3_v b) {
   return REFRACT_FN(refract_make_vec3)(fma(a.x, s, b.x), fma(a.y, s, b.y), fma(a.z, s, b.z));
 }
-inline refract_vec3_v REFRACT_FN(refract_div3)(refract_vec3_v a, refract_real_v s) {
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_div3)(refract_vec3_v a, refract_real_v s) {
   return REFRACT_FN(refract_make_vec3)(REFRACT_DIV(a.x, s), REFRACT_DIV(a.y, s),
                                        REFRACT_DIV(a.z, s));
 }
 // Component-wise choice: where `take_b` is set, b, else a.
-inline refract_vec3_v REFRACT_FN(refract_select3)(refract_vec3_v a, refract_vec3_v b,
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_select3)(refract_vec3_v a, refract_vec3_v b,
                                                   refract_mask_v take_b) {
   return REFRACT_FN(refract_make_vec3)(take_b ? b.x : a.x, take_b ? b.y : a.y, take_b ? b.z : a.z);
 }
@@ -40,7 +40,7 @@ inline refract_vec3_v REFRACT_FN(refract_select3)(refract_vec3_v a, refract_vec3
 // The batch program (REFRACT_BATCH_PROGRAM, set by the host) chooses T under TIR itself, by its
 // policy (zero, or R), so there the formulas' zero would be a select nobody reads: in 16-lane
 // builds it was not folded away, and in builds without TIR handling it kept the TIR test alive.
-inline refract_vec3_v REFRACT_FN(refract_zero_where3)(refract_vec3_v a, refract_mask_v take_zero) {
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_zero_where3)(refract_vec3_v a, refract_mask_v take_zero) {
 #ifdef REFRACT_BATCH_PROGRAM
   return a;
 #else
@@ -49,24 +49,24 @@ inline refract_vec3_v REFRACT_FN(refract_zero_where3)(refract_vec3_v a, refract_
                                        take_zero ? zero : a.z);
 #endif
 }
-inline refract_mask_v REFRACT_FN(refract_nonfinite1)(refract_real_v v) {
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_nonfinite1)(refract_real_v v) {
   // Integer test on the bit pattern: it survives -cl-finite-math-only, which lets the compiler
   // assume isnan() and isinf() are false.
   return (refract_as_bits_v(v) & (refract_bits_v)REFRACT_REAL_EXPONENT_MASK) ==
          (refract_bits_v)REFRACT_REAL_EXPONENT_MASK;
 }
-inline refract_mask_v REFRACT_FN(refract_nonfinite3)(refract_vec3_v a) {
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_nonfinite3)(refract_vec3_v a) {
   return REFRACT_FN(refract_nonfinite1)(a.x) | REFRACT_FN(refract_nonfinite1)(a.y) |
          REFRACT_FN(refract_nonfinite1)(a.z);
 }
-inline refract_mask_v REFRACT_FN(refract_is_zero3)(refract_vec3_v a) {
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_is_zero3)(refract_vec3_v a) {
   return (a.x == REFRACT_R(0)) & (a.y == REFRACT_R(0)) & (a.z == REFRACT_R(0));
 }
 // Where a is invalid input: a component Inf or NaN, or the zero vector. The largest magnitude of
 // the components compared as bits: at least the exponent mask is Inf or NaN, 0 is +-0 in every
 // component. Exact, unaffected by -cl-finite-math-only, and two integer maxima where a test per
 // component took twelve operations (the batch kernel tests I and N of every ray).
-inline refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
   const refract_bits_v magnitude = (refract_bits_v)REFRACT_REAL_MAGNITUDE_MASK;
   refract_bits_v m = max(refract_as_bits_v(a.x) & magnitude, refract_as_bits_v(a.y) & magnitude);
   m = max(m, refract_as_bits_v(a.z) & magnitude);
@@ -77,7 +77,7 @@ inline refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
 // scaled by the largest normal power of two). Exact, so scale-free formulas give bit-identical
 // results, and |a|^2 can neither overflow nor underflow. The power of two is built from the
 // exponent bits (integer operations): ilogb and ldexp on vectors cost more than the formula.
-inline refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a) {
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a) {
   const refract_bits_v exponent_mask = (refract_bits_v)REFRACT_REAL_EXPONENT_MASK;
   refract_bits_v e = max(refract_as_bits_v(a.x) & exponent_mask,
                          max(refract_as_bits_v(a.y) & exponent_mask,
@@ -89,13 +89,13 @@ inline refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a) {
   return REFRACT_FN(refract_scale3)(a, s);
 }
 // a x b, each component one product and one fma.
-inline refract_vec3_v REFRACT_FN(refract_cross3)(refract_vec3_v a, refract_vec3_v b) {
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3)(refract_vec3_v a, refract_vec3_v b) {
   return REFRACT_FN(refract_make_vec3)(fma(a.y, b.z, -(a.z * b.y)), fma(a.z, b.x, -(a.x * b.z)),
                                        fma(a.x, b.y, -(a.y * b.x)));
 }
 // p q - r s to within 2 u of itself, however much the two products cancel (Kahan's algorithm:
 // the rounding error of r s, recovered exactly by an fma, is added back).
-inline refract_real_v REFRACT_FN(refract_difference_of_products)(refract_real_v p, refract_real_v q,
+REFRACT_INLINE refract_real_v REFRACT_FN(refract_difference_of_products)(refract_real_v p, refract_real_v q,
                                                                  refract_real_v r,
                                                                  refract_real_v s) {
   refract_real_v rs = r * s;
@@ -105,7 +105,7 @@ inline refract_real_v REFRACT_FN(refract_difference_of_products)(refract_real_v 
 // a x b with every component accurate relative to itself: the cross product of nearly parallel
 // vectors (a ray near normal incidence) keeps its few significant bits, where the plain one
 // returns rounding noise of size u |a| |b|.
-inline refract_vec3_v REFRACT_FN(refract_cross3_accurate)(refract_vec3_v a, refract_vec3_v b) {
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3_accurate)(refract_vec3_v a, refract_vec3_v b) {
   return REFRACT_FN(refract_make_vec3)(REFRACT_FN(refract_difference_of_products)(a.y, b.z, a.z, b.y),
                                        REFRACT_FN(refract_difference_of_products)(a.z, b.x, a.x, b.z),
                                        REFRACT_FN(refract_difference_of_products)(a.x, b.y, a.y, b.x));
@@ -124,7 +124,19 @@ inline refract_vec3_v REFRACT_FN(refract_cross3_accurate)(refract_vec3_v a, refr
 //    (~2^-103 in double).
 // Under float-fast's licence to reassociate, the compiler may drop the error terms: then the
 // products and one sum in double decide it (exact unless |a·b| < 2^-52 |a||b|).
-inline refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a, refract_vec3_v b) {
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a, refract_vec3_v b) {
+  // The rounded dot product first: its error is at most 3u (|a_x b_x| + |a_y b_y| + |a_z b_z|)
+  // plus 3 times the underflow threshold (a product that underflows, or is flushed to zero, is off
+  // by less than REFRACT_REAL_MIN), so beyond 4u of that sum plus 4 REFRACT_REAL_MIN its sign is
+  // exact. Only where a lane is nearer to grazing (or not finite) does the lane set pay for the
+  // exact sign below.
+  {
+    refract_real_v p1 = a.x * b.x, p2 = a.y * b.y, p3 = a.z * b.z;
+    refract_real_v rounded = p1 + p2 + p3;
+    refract_real_v margin = fma(fabs(p1) + fabs(p2) + fabs(p3), REFRACT_R(4) * REFRACT_REAL_EPSILON,
+                                REFRACT_R(4) * REFRACT_REAL_MIN);
+    if (refract_all_v(fabs(rounded) > margin)) return rounded > REFRACT_R(0);
+  }
 #if REFRACT_SIDE_FROM_EXACT_PRODUCTS
   typedef refract_vector_v(double) wide_v;
   wide_v p1 = refract_convert_double_v(a.x) * refract_convert_double_v(b.x);
@@ -165,7 +177,7 @@ typedef struct {
   refract_real_v cos1, sin2;
 } REFRACT_FN(refract_incidence);
 
-inline REFRACT_FN(refract_incidence)
+REFRACT_INLINE REFRACT_FN(refract_incidence)
     REFRACT_FN(refract_incidence_of)(refract_vec3_v i, refract_vec3_v n) {
   REFRACT_FN(refract_incidence) g;
   refract_vec3_v is = REFRACT_FN(refract_rescale_pow2)(i), ns = REFRACT_FN(refract_rescale_pow2)(n);
@@ -185,10 +197,20 @@ inline REFRACT_FN(refract_incidence)
 // What a stable form returns for equal indices: I itself where it is unit within rounding
 // (|I|^2 within 4 epsilon of the storage type of 1), so that a ray crossing between equal indices passes bit for bit;
 // elsewhere I_hat = tangential - c1 N_hat.
-inline refract_vec3_v REFRACT_FN(refract_unchanged_direction)(refract_vec3_v i,
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_unchanged_direction)(refract_vec3_v i,
                                                               REFRACT_FN(refract_incidence) g) {
   refract_mask_v unit = fabs(REFRACT_FN(refract_dot3)(i, i) - REFRACT_R(1)) <=
                         REFRACT_R(4) * REFRACT_STORAGE_EPSILON;
   return REFRACT_FN(refract_select3)(REFRACT_FN(refract_fma3)(g.normal, -g.cos1, g.tangential), i,
                                      unit);
+}
+
+// The refracted direction, or where `same_index` is set (eta_i == eta_t) the unchanged direction;
+// the lanes of a batch with shared indices all agree, so the select is a branch nobody takes there.
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_unchanged_where)(refract_vec3_v refracted, refract_vec3_v i,
+                                                          REFRACT_FN(refract_incidence) g,
+                                                          refract_mask_v same_index) {
+  if (!refract_any_v(same_index)) return refracted;
+  return REFRACT_FN(refract_select3)(refracted, REFRACT_FN(refract_unchanged_direction)(i, g),
+                                     same_index);
 }
