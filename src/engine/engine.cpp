@@ -99,7 +99,12 @@ Engine::Impl::CachedProgram& Engine::Impl::get_program(const KernelConfig& confi
   }
   building[key] = true;
   lock.unlock();
-  const std::string options = config.build_options();
+  std::string options = config.build_options();
+  // Oclgrind 21.10 cannot run the llvm.experimental.noalias.scope.decl calls its clang leaves
+  // where it inlines functions marked always_inline (kernels/types/refract_types.h,
+  // REFRACT_INLINE): there the kernel functions are plain inline, which changes no result.
+  if (info.platform_name.find("Oclgrind") != std::string::npos)
+    options += " -DREFRACT_INLINE=inline";
 
   if (needs_fp64(config.precision) && !info.fp64) {
     std::lock_guard relock(mutex);
