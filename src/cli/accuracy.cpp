@@ -119,7 +119,7 @@ int run_accuracy(const AccuracyArgs& a) {
   std::optional<std::size_t> json_file, csv_file;
   if (!a.json_file.empty()) json_file = files.add_file("--out-json", a.json_file);
   if (!a.csv_file.empty()) csv_file = files.add_file("--out-csv", a.csv_file);
-  warn_if_opencl_may_run_out(kPoclStartBytes, kPoclStartWhat);
+  check_opencl_can_start();
   Engine engine;
   explain_aborts();  // again: LLVM's own SIGABRT handler went over it as PoCL started
   if (!a.quiet) std::cerr << "refract: device: " << engine.device().describe() << "\n";

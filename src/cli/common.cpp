@@ -1,5 +1,6 @@
 #include "common.hpp"
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,6 +21,7 @@
 #include <vector>
 
 #include "refract/conventions.hpp"
+#include "refract/engine.hpp"
 #include "refract/error.hpp"
 #include "refract/host_memory.hpp"
 #include "refract/npy.hpp"
@@ -158,6 +160,39 @@ void warn_if_opencl_may_run_out(std::uint64_t bytes_needed, const std::string& w
             << " MiB; PoCL takes about " << mebibytes(bytes_needed) << " " << what
             << ": if it aborts (PTHREAD ERROR, LLVM ERROR: out of memory, a failed assertion), "
                "raise the limit\n";
+}
+
+void check_opencl_can_start() {
+  const AddressSpace memory = address_space();
+  const std::optional<std::uint64_t> left = memory.left();
+  if (!left || *left >= kPoclStartBytes) return;
+  std::cout.flush();
+  std::cerr.flush();
+  const pid_t child = ::fork();
+  if (child < 0) {  // no probe: the warning, and the start as before
+    warn_if_opencl_may_run_out(kPoclStartBytes, kPoclStartWhat);
+    return;
+  }
+  if (child == 0) {
+    int code = 0;
+    try {
+      Engine probe;
+    } catch (...) {
+      code = 1;
+    }
+    ::_exit(code);
+  }
+  int status = 0;
+  while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!WIFSIGNALED(status)) return;
+  const int sig = WTERMSIG(status);
+  const char* name = ::sigabbrev_np(sig);
+  throw Error("the OpenCL driver was killed by SIG" + std::string(name != nullptr ? name : "?") +
+              " while it started (tried first in a child process; its own message is above): " +
+              memory.describe() + ", leaving " + std::to_string(*left >> 20) +
+              " MiB, and PoCL takes about " + mebibytes(kPoclStartBytes) + " " + kPoclStartWhat +
+              ": raise the limit");
 }
 
 namespace {

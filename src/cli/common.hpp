@@ -86,6 +86,15 @@ void warn_if_opencl_may_run_out(std::uint64_t bytes_needed, const std::string& w
 inline constexpr const char* kPoclStartWhat =
     "of address space to start (LLVM's libraries, a worker thread per core)";
 
+/// Before the OpenCL platform starts in this process: where the memory limit leaves less than
+/// PoCL takes to start (kPoclStartBytes), the start is tried first in a child process (fork; this
+/// process has started no driver and no thread yet), because PoCL aborts from inside its start
+/// under LLVM's signal handler when it cannot create its worker threads, and no handler of ours
+/// is in place by then. A child killed by a signal is refract::Error (exit 1) naming the limit
+/// and what PoCL needs; a child that started, or failed with an ordinary error (which the real
+/// start then reports itself), lets the run go on. Without a tight limit: nothing, no fork.
+void check_opencl_can_start();
+
 /// A SIGABRT from inside the OpenCL driver or its compiler (LLVM's "out of memory", PoCL's
 /// "invalid ELF header" of a corrupted kernel cache, a worker thread that could not start) is
 /// reported with its likely causes and the cache folder to remove, then exit 1. main() installs

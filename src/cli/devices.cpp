@@ -49,7 +49,7 @@ nlohmann::json to_json(const DeviceInfo& d) {
 
 int run_devices(const DevicesOptions& options) {
   // Throws UnsupportedError with installation advice when no platform is installed (exit 1).
-  warn_if_opencl_may_run_out(kPoclStartBytes, kPoclStartWhat);
+  check_opencl_can_start();
   const std::vector<DeviceInfo> devices = list_devices();
   const std::size_t default_index = default_device_index(devices);
 

@@ -1114,7 +1114,7 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
               << '\n';
 
   if (args.has_scene) check_float_indices(args, s, setup);
-  warn_if_opencl_may_run_out(kPoclStartBytes, kPoclStartWhat);
+  check_opencl_can_start();
   Engine engine;
   explain_aborts();  // again: LLVM's own SIGABRT handler went over it as PoCL started
   if (!args.quiet) std::cerr << "refract: device: " << engine.device().describe() << '\n';

@@ -543,15 +543,24 @@ TEST_F(CliTransaction, MemoryLimitThatStopsTheDriverIsNamed) {
       << r.err;
   EXPECT_EQ(r.err.find("apt-get install"), std::string::npos) << "wrong advice: " << r.err;
   // 250 MB: PoCL starts, cannot create its worker threads and aborts from inside its start,
-  // under LLVM's signal handler ("PTHREAD ERROR", exit 134 before and still): the warning
-  // before it says why.
-  r = run_limited_on_pocl(250000, {"devices"});
-  EXPECT_NE(r.exit_code, 0) << describe(r);
-  EXPECT_NE(r.err.find("refract: warning: ulimit -v (RLIMIT_AS) allows 245 MiB, "),
-            std::string::npos)
-      << r.err;
-  EXPECT_NE(r.err.find("; PoCL takes about 300 MiB of address space to start"), std::string::npos)
-      << r.err;
+  // under LLVM's signal handler ("PTHREAD ERROR"; before: exit 134). The start is tried first in
+  // a child process where the limit is this tight, and its death is exit 1 with the reason.
+  for (const char* command : {"devices", "trace"}) {
+    std::vector<std::string> args = {command};
+    if (std::string(command) == "trace")
+      args.insert(args.end(), {"--generate", "10", "--eta1", "1", "--eta2", "1.5", "--out",
+                               (work_ / "out").string()});
+    r = run_limited_on_pocl(250000, args);
+    EXPECT_EQ(r.exit_code, 1) << describe(r);
+    EXPECT_NE(r.err.find("the OpenCL driver was killed by SIG"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("while it started (tried first in a child process; its own message is "
+                         "above): ulimit -v (RLIMIT_AS) allows 245 MiB, "),
+              std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("PoCL takes about 300 MiB of address space to start"), std::string::npos)
+        << r.err;
+    EXPECT_FALSE(fs::exists(work_ / "out"));
+  }
 }
 
 TEST_F(CliTransaction, RealAllocationFailureInTheCompilerIsExit1) {
