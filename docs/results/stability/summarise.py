@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Summarises docs/results/stability/run.sh: per method, size and form, the median kernel time
-before and after issue #12 (the kernels of d94ebc5 against the final ones, medians of each run's
-median over the alternating runs), after/before, and stable/textbook on each side."""
+"""Summarises docs/results/stability/run.sh: per method, size and form, the median kernel time of
+the three kernel sets (before issue #12: d94ebc5; its stable forms as first landed: fbdbbf8;
+today's), medians of each run's median over the alternating runs, and stable/textbook in each."""
 import glob
 import json
 import os
@@ -21,18 +21,19 @@ def load(pattern):
     return {k: statistics.median(v) for k, v in times.items()}
 
 
-before = load("before-*.json")
-after = load("after-*.json")
+sets = [("before", load("before-*.json")), ("first", load("first-*.json")),
+        ("after", load("after-*.json"))]
 print("Kernel time, median over 2 alternating runs of each run's median (7 samples), float planar "
-      "r16, PoCL on the CPU; 2^16 rays fit in the cache, 2^24 do not.\n")
-print("| method | rays | form | before (µs) | after (µs) | after/before | stable/textbook before | "
-      "stable/textbook after |")
-print("|---|---|---|---|---|---|---|---|")
+      "r16, PoCL on the CPU; 2^16 rays fit in the cache, 2^24 do not. before: d94ebc5 (before "
+      "issue #12); first: fbdbbf8 (its stable forms as first landed); after: today's kernels.\n")
+print("| method | rays | form | before (µs) | first (µs) | after (µs) | after/first | "
+      "stable/textbook before | first | after |")
+print("|---|---|---|---|---|---|---|---|---|---|")
+after = sets[2][1]
 for (m, n, f) in sorted(after):
-    b, a = before.get((m, n, f)), after[(m, n, f)]
-    sb = before.get((m, n, "stable"), float("nan")) / before.get((m, n, "textbook"), float("nan"))
-    sa = after[(m, n, "stable")] / after[(m, n, "textbook")]
-    ratio = f"{a / b:.3f}" if b else "—"
-    bt = f"{b * 1e6:.1f}" if b else "—"
-    print(f"| {m} | 2^{n} | {f} | {bt} | {a * 1e6:.1f} | {ratio} | "
-          f"{sb:.3f} | {sa:.3f} |")
+    t = [s.get((m, n, f)) for _, s in sets]
+    q = [s.get((m, n, "stable"), float("nan")) / s.get((m, n, "textbook"), float("nan"))
+         for _, s in sets]
+    cells = " | ".join(f"{x * 1e6:.1f}" if x else "—" for x in t)
+    print(f"| {m} | 2^{n} | {f} | {cells} | {t[2] / t[1]:.3f} | "
+          f"{q[0]:.3f} | {q[1]:.3f} | {q[2]:.3f} |")
