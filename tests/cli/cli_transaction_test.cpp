@@ -121,6 +121,16 @@ class CliTransaction : public CliFixture {
 
 // ---- The summary, stdout and paths ----
 
+// ASan and TSan reserve terabytes of shadow address space as an instrumented process starts:
+// under `ulimit -v` it cannot start at all ("ReserveShadowMemoryRange failed"), so the tests that
+// run the CLI under a memory limit run in the plain build only (scripts/test.sh runs both).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define REFRACT_SKIP_UNDER_SANITIZER_SHADOW() \
+  GTEST_SKIP() << "a sanitizer's shadow memory cannot start under ulimit -v"
+#else
+#define REFRACT_SKIP_UNDER_SANITIZER_SHADOW() (void)0
+#endif
+
 TEST_F(CliTransaction, SummaryIsWrittenIntoTheDirectoryAndNothingBeside) {
   const fs::path out = work_ / "out";
   const CliResult r = trace(10, out);
@@ -498,6 +508,7 @@ TEST_F(CliTransaction, AllocationFailureInTheCompilerIsExit1AndNoHang) {
 }
 
 TEST_F(CliTransaction, MemoryLimitRefusesGeneratedRaysBeforeDrawingThem) {
+  REFRACT_SKIP_UNDER_SANITIZER_SHADOW();
   // The issue's case: 2^24 rays under ulimit -v. Before: "out of host memory (the batch is too
   // large for this machine)" after the allocation failed, or an abort inside LLVM.
   const fs::path out = work_ / "out";
@@ -516,6 +527,7 @@ TEST_F(CliTransaction, MemoryLimitRefusesGeneratedRaysBeforeDrawingThem) {
 }
 
 TEST_F(CliTransaction, MemoryLimitRefusesTheOutputsBeforeAllocatingThem) {
+  REFRACT_SKIP_UNDER_SANITIZER_SHADOW();
   // Double xyzw: 96 bytes per ray while drawing; then the outputs and the layout's copies,
   // 177 bytes per ray (I, N, T, R as xyzw doubles, T, R packed, status), beside PoCL.
   const fs::path out = work_ / "out";
@@ -532,6 +544,7 @@ TEST_F(CliTransaction, MemoryLimitRefusesTheOutputsBeforeAllocatingThem) {
 }
 
 TEST_F(CliTransaction, MemoryLimitThatStopsTheDriverIsNamed) {
+  REFRACT_SKIP_UNDER_SANITIZER_SHADOW();
   // 150 MB: PoCL cannot map LLVM and the loader drops it ("none started"). Before: "no OpenCL
   // platform ... apt-get install".
   CliResult r = run_limited_on_pocl(150000, {"devices"});
@@ -564,6 +577,7 @@ TEST_F(CliTransaction, MemoryLimitThatStopsTheDriverIsNamed) {
 }
 
 TEST_F(CliTransaction, RealAllocationFailureInTheCompilerIsExit1) {
+  REFRACT_SKIP_UNDER_SANITIZER_SHADOW();
   // Not injected: a fresh PoCL cache, so the compiler runs, under a limit that lets PoCL start
   // and trace (about 310 MB here) but not build (about 525 MB). PoCL's compiler then throws
   // std::bad_alloc (caught: the program is leaked, not released: no deadlock) or LLVM aborts
