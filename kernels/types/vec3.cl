@@ -126,9 +126,9 @@ REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3_accurate)(refract_vec3_v
 // products and one sum in double decide it (exact unless |a·b| < 2^-52 |a||b|).
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a, refract_vec3_v b) {
   // The rounded dot product first: its error is at most 3u (|a_x b_x| + |a_y b_y| + |a_z b_z|)
-  // plus 3 times the underflow threshold (a product that underflows, or is flushed to zero, is off
-  // by less than REFRACT_REAL_MIN), so beyond 4u of that sum plus 4 REFRACT_REAL_MIN its sign is
-  // exact. Only where a lane is nearer to grazing (or not finite) does the lane set pay for the
+  // (u = epsilon/2) plus 3 times the underflow threshold (a product that underflows, or is
+  // flushed to zero, is off by less than REFRACT_REAL_MIN), so beyond 4 epsilon (8u) of that sum
+  // plus 4 REFRACT_REAL_MIN its sign is exact. Only where a lane is nearer to grazing (or not finite) does the lane set pay for the
   // exact sign below.
   {
     refract_real_v p1 = a.x * b.x, p2 = a.y * b.y, p3 = a.z * b.z;
