@@ -42,8 +42,15 @@ REFRACT_INLINE REFRACT_FN(ray_result)
   invalid |= REFRACT_FN(refract_invalid3)(i) | REFRACT_FN(refract_invalid3)(n);
   // A ray leaving medium 2 sees the surface from the other side (the one rule, orientation.h),
   // decided from the exact sign of I·N for the values given, not from a rounded dot product
-  // (vec3.cl, refract_dot3_positive).
-  refract_mask_v leaving = REFRACT_FN(refract_dot3_positive)(i, n);
+  // (vec3.cl, refract_dot3_positive). Where the geometry is normalised, its |I|^2 and |N|^2 bound
+  // the rounded dot product's error (|I_x N_x| + ... <= |I||N| <= (|I|^2 + |N|^2)/2): the same
+  // decision, with the products' magnitudes left out.
+  refract_mask_v leaving =
+      REFRACT_ANY_LENGTH ? REFRACT_FN(refract_dot3_positive_within)(
+                               i, n,
+                               REFRACT_R(0.5) * (REFRACT_FN(refract_dot3_fused)(i, i) +
+                                                 REFRACT_FN(refract_dot3_fused)(n, n)))
+                         : REFRACT_FN(refract_dot3_positive)(i, n);
   refract_vec3_v n_oriented = REFRACT_FN(refract_select3)(n, REFRACT_FN(refract_neg3)(n), leaving);
   refract_real_v eta_i = leaving ? eta2 : eta1;
   refract_real_v eta_t = leaving ? eta1 : eta2;
@@ -53,14 +60,24 @@ REFRACT_INLINE REFRACT_FN(ray_result)
   REFRACT_METHOD(_terms)
   terms = shared_indices ? REFRACT_METHOD(_select_terms)(terms_entering, terms_leaving, leaving)
                          : REFRACT_METHOD(_index_terms)(eta_i, eta_t);
-  refract_mask_v total_internal_reflection =
-      REFRACT_METHOD(_with_terms)(i, n_oriented, terms, &refracted);
+  // Unit I and N (the textbook forms' assumption) or the normalised geometry, computed once for
+  // the formula, R and the Fresnel cosine.
+  REFRACT_FN(refract_incidence) g;
+  refract_mask_v total_internal_reflection;
+  if (REFRACT_ANY_LENGTH) {
+    // Of N as given, then turned to I's side: negating N negates N_hat and c1 (exactly, up to the
+    // sign of a zero) and leaves the tangential part and sin^2 as they are; the largest
+    // magnitudes of I and N are then those the validation above computes (one copy).
+    g = REFRACT_FN(refract_incidence_of)(i, n);
+    g.normal = REFRACT_FN(refract_select3)(g.normal, REFRACT_FN(refract_neg3)(g.normal), leaving);
+    g.cos1 = leaving ? -g.cos1 : g.cos1;
+    total_internal_reflection =
+        REFRACT_METHOD(_with_incidence)(i, n_oriented, g, terms, &refracted);
+  } else {
+    total_internal_reflection = REFRACT_METHOD(_with_terms)(i, n_oriented, terms, &refracted);
+  }
   // Proved impossible by the effect analysis for every ray the scene allows.
   if (REFRACT_NO_TIR) total_internal_reflection = (refract_mask_v)(0);
-  // Unit I and N (the textbook forms' assumption) or the normalised geometry; in the latter the
-  // formula computed the same geometry, and the compiler keeps one copy.
-  REFRACT_FN(refract_incidence) g;
-  if (REFRACT_ANY_LENGTH) g = REFRACT_FN(refract_incidence_of)(i, n_oriented);
   refract_vec3_v unit_normal = REFRACT_ANY_LENGTH ? g.normal : n_oriented;
   refract_vec3_v reflected = REFRACT_ANY_LENGTH
                                  ? REFRACT_FN(refract_fma3)(g.normal, g.cos1, g.tangential)

@@ -7,9 +7,12 @@
 // eta = eta_i/eta_t. Returns, per lane, whether the ray is totally internally reflected. *t is
 // always written: the unit transmitted direction  T = eta I + (eta c1 - c2) N  where the mask is
 // clear, the zero vector (+0, +0, +0) where it is set.
-// Each form is three functions: <form>_index_terms(eta_i, eta_t), what it takes from the indices
-// alone; <form>_with_terms(i, n, terms, t), the rest, per ray; and <form>(i, n, eta_i, eta_t, t),
-// the two in one (refract_types.h, REFRACT_INDEX_TERMS, says why they are apart).
+// Each form is four functions: <form>_index_terms(eta_i, eta_t), what it takes from the indices
+// alone; <form>_with_terms(i, n, terms, t), the rest, per ray; <form>_with_incidence(i, n, g,
+// terms, t), the same given g = refract_incidence_of(i, n) (vec3.cl; the textbook forms ignore
+// it), so that the batch kernel computes the geometry once for T, R and the Fresnel cosine; and
+// <form>(i, n, eta_i, eta_t, t), all in one (refract_types.h, REFRACT_INDEX_TERMS, says why the
+// index terms are apart).
 
 // The note's algebra, as printed (docs/numerics.md, "Heckbert"): c2 = sqrt(1 - eta^2 (1 - c1^2)).
 // Loses c1 once c1^2 < ulp (grazing) and cancels in eta c1 - c2 when eta ~ 1.
@@ -37,6 +40,13 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook_with_terms)(
   return total_internal_reflection;
 }
 
+// The geometry of incidence is not this form's: the note's algebra on I and N as given.
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook_with_incidence)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,
+    REFRACT_FN(refract_heckbert_textbook_terms) k, refract_vec3_v* t) {
+  return REFRACT_FN(refract_heckbert_textbook_with_terms)(i, n, k, t);
+}
+
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3_v i, refract_vec3_v n,
                                                             refract_real_v eta_i,
                                                             refract_real_v eta_t,
@@ -49,9 +59,10 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3
 // ratios"); the geometry (N_hat, c1, the tangential part of I_hat and sin^2 theta1, each accurate
 // relative to itself) from refract_incidence_of (vec3.cl).
 //  - cos^2(theta_t) from the better of two forms, per ray: 1 - eta^2 sin^2(theta1) where
-//    theta1 < 45 degrees (sin^2 < c1^2): there c1's absolute error, amplified by eta^2, would
-//    dominate once eta >> 1 (leaving a dense medium near normal incidence); (eta c1)^2 + (1 - eta^2)
-//    with one fma elsewhere: at grazing sin^2 theta1 rounds c1 away. 1 - eta^2 is formed from the
+//    theta1 < 45 degrees (c1^2 > 1/2; either form is accurate near 45 degrees, and the test needs
+//    no sin^2): there c1's absolute error, amplified by eta^2, would dominate once eta >> 1
+//    (leaving a dense medium near normal incidence); (eta c1)^2 + (1 - eta^2) with one fma
+//    elsewhere: at grazing sin^2 theta1 rounds c1 away. 1 - eta^2 is formed from the
 //    indices: eta_t - eta_i is exact when they are within a factor 2 (Sterbenz), so thin layers of
 //    air keep their index step.
 //  - T = eta (I_hat + c1 N_hat) - c2 N_hat, i.e. the note's eta I + (eta c1 - c2) N with the
@@ -73,17 +84,18 @@ REFRACT_INLINE REFRACT_FN(refract_heckbert_stable_terms)
   return k;
 }
 
-REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_stable_with_terms)(
-    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_heckbert_stable_terms) k,
-    refract_vec3_v* t) {
-  REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
+// The per-ray part given the geometry of incidence g = refract_incidence_of(i, n) (vec3.cl): the
+// batch kernel computes g once for the formula, R and the Fresnel cosine.
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_stable_with_incidence)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,
+    REFRACT_FN(refract_heckbert_stable_terms) k, refract_vec3_v* t) {
   // eta sin(theta1) as a vector, T's tangential part: its square, not eta^2 times sin^2, so that
   // no subnormal sin^2 loses bits at absurd ratios.
   refract_vec3_v eta_tangential = REFRACT_FN(refract_scale3)(g.tangential, k.eta);
   refract_real_v eta_c1 = k.eta * g.cos1;
   refract_real_v cos2_theta_t =
-      g.cos1 * g.cos1 > g.sin2
-          ? REFRACT_R(1) - REFRACT_FN(refract_dot3)(eta_tangential, eta_tangential)
+      g.cos1 * g.cos1 > REFRACT_R(0.5)
+          ? REFRACT_R(1) - REFRACT_FN(refract_dot3_fused)(eta_tangential, eta_tangential)
           : fma(eta_c1, eta_c1, k.one_minus_eta2);
   refract_mask_v total_internal_reflection = !(cos2_theta_t >= REFRACT_R(0));
   // c2 at least 8 epsilon: at the critical angle (cos^2 within rounding of 0) the tangential
@@ -96,6 +108,13 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_stable_with_terms)(
       REFRACT_FN(refract_unchanged_where)(refracted, i, g, k.same_index),
       total_internal_reflection);
   return total_internal_reflection;
+}
+
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_stable_with_terms)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_heckbert_stable_terms) k,
+    refract_vec3_v* t) {
+  return REFRACT_FN(refract_heckbert_stable_with_incidence)(i, n, REFRACT_FN(refract_incidence_of)(i, n),
+                                              k, t);
 }
 
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_stable)(refract_vec3_v i, refract_vec3_v n,

@@ -7,7 +7,8 @@
 // transmitted direction
 //   T = (I + beta N)/n,  beta = c1 - sqrt(n^2 - 1 + c1^2),
 // where it is set the zero vector (+0, +0, +0).
-// Each form is three functions, as in heckbert.cl: <form>_index_terms, <form>_with_terms, <form>.
+// Each form is four functions, as in heckbert.cl: <form>_index_terms, <form>_with_terms,
+// <form>_with_incidence, <form>.
 
 // The note's algebra. Rounds n*n and cancels in c1 - sqrt(...) when n ~ 1; n^2 overflows for
 // absurd ratios (NaN).
@@ -33,6 +34,13 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook_with_terms)(
       REFRACT_FN(refract_div3)(REFRACT_FN(refract_fma3)(n, beta, i), n_ratio);
   *t = REFRACT_FN(refract_zero_where3)(refracted, total_internal_reflection);
   return total_internal_reflection;
+}
+
+// The geometry of incidence is not this form's: the note's algebra on I and N as given.
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook_with_incidence)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,
+    REFRACT_FN(refract_other_textbook_terms) k, refract_vec3_v* t) {
+  return REFRACT_FN(refract_other_textbook_with_terms)(i, n, k, t);
 }
 
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refract_vec3_v n,
@@ -72,10 +80,11 @@ REFRACT_INLINE REFRACT_FN(refract_other_stable_terms)
   return k;
 }
 
-REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable_with_terms)(
-    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_other_stable_terms) k,
-    refract_vec3_v* t) {
-  REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
+// The per-ray part given the geometry of incidence g = refract_incidence_of(i, n) (vec3.cl): the
+// batch kernel computes g once for the formula, R and the Fresnel cosine.
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable_with_incidence)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,
+    REFRACT_FN(refract_other_stable_terms) k, refract_vec3_v* t) {
   // Where theta1 < 45 degrees the radicand over n^2, 1 - (sin theta1/n)^2, from the tangential
   // part divided by n (T's own): no subnormal n^2 - sin^2 at absurd ratios.
   refract_vec3_v tangential_over_n = REFRACT_FN(refract_scale3)(g.tangential, k.inverse_n);
@@ -97,6 +106,13 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable_with_terms)(
       REFRACT_FN(refract_unchanged_where)(refracted, i, g, k.same_index),
       total_internal_reflection);
   return total_internal_reflection;
+}
+
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable_with_terms)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_other_stable_terms) k,
+    refract_vec3_v* t) {
+  return REFRACT_FN(refract_other_stable_with_incidence)(i, n, REFRACT_FN(refract_incidence_of)(i, n),
+                                              k, t);
 }
 
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable)(refract_vec3_v i, refract_vec3_v n,

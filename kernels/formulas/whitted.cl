@@ -5,7 +5,8 @@
 // eta_i, eta_t the indices on the incident and transmitted sides; Whitted's n = eta_t/eta_i.
 // Returns, per lane, whether the ray is totally internally reflected. *t is always written: the
 // unit transmitted direction where the mask is clear, the zero vector (+0, +0, +0) where it is set.
-// Each form is three functions, as in heckbert.cl: <form>_index_terms, <form>_with_terms, <form>.
+// Each form is four functions, as in heckbert.cl: <form>_index_terms, <form>_with_terms,
+// <form>_with_incidence, <form>.
 
 // The note's algebra: I' = I/(-I·N), J = I' + N, alpha = (n^2 |I'|^2 - |J|^2)^(-1/2),
 // T' = alpha J - N, T = T'/|T'|. I' is infinite at grazing (c1 = 0, read as TIR), |I'|^2 overflows
@@ -37,6 +38,13 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_textbook_with_terms)(
       REFRACT_FN(refract_div3)(t_prime, REFRACT_SQRT(REFRACT_FN(refract_dot3)(t_prime, t_prime)));
   *t = REFRACT_FN(refract_zero_where3)(refracted, total_internal_reflection);
   return total_internal_reflection;
+}
+
+// The geometry of incidence is not this form's: the note's algebra on I and N as given.
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_textbook_with_incidence)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,
+    REFRACT_FN(refract_whitted_textbook_terms) k, refract_vec3_v* t) {
+  return REFRACT_FN(refract_whitted_textbook_with_terms)(i, n, k, t);
 }
 
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_v i, refract_vec3_v n,
@@ -83,10 +91,11 @@ REFRACT_INLINE REFRACT_FN(refract_whitted_stable_terms)
   return terms;
 }
 
-REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_stable_with_terms)(
-    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_whitted_stable_terms) terms,
-    refract_vec3_v* t) {
-  REFRACT_FN(refract_incidence) g = REFRACT_FN(refract_incidence_of)(i, n);
+// The per-ray part given the geometry of incidence g = refract_incidence_of(i, n) (vec3.cl): the
+// batch kernel computes g once for the formula, R and the Fresnel cosine.
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_stable_with_incidence)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,
+    REFRACT_FN(refract_whitted_stable_terms) terms, refract_vec3_v* t) {
   refract_real_v a = terms.sigma * g.cos1;
   refract_real_v radicand = g.cos1 * g.cos1 > g.sin2
                                 ? fma(-terms.sigma2, g.sin2, terms.sigma2_n2)
@@ -110,6 +119,13 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_stable_with_terms)(
       REFRACT_FN(refract_unchanged_where)(refracted, i, g, terms.same_index),
       total_internal_reflection);
   return total_internal_reflection;
+}
+
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_stable_with_terms)(
+    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_whitted_stable_terms) terms,
+    refract_vec3_v* t) {
+  return REFRACT_FN(refract_whitted_stable_with_incidence)(i, n, REFRACT_FN(refract_incidence_of)(i, n),
+                                              terms, t);
 }
 
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_stable)(refract_vec3_v i, refract_vec3_v n,

@@ -81,8 +81,24 @@
 #define refract_convert_uchar_v(x) REFRACT_PASTE(convert_uchar, REFRACT_LANES)(x)
 #define refract_as_real_v(x) REFRACT_PASTE(refract_as_real, REFRACT_LANES)(x)
 #define refract_convert_double_v(x) REFRACT_PASTE(convert_double, REFRACT_LANES)(x)
+// any() and all() test the lanes' sign bits, as the reductions of the lanes' OR and AND do: Clang's
+// reductions become one mask test (kortest on AVX-512), where PoCL 3.1's any() and all() took a
+// shuffle, an AND and a branch per pair of lanes (~45 instructions for 16 lanes; measured in
+// docs/benchmark.md, "What stability costs"). A program may define REFRACT_PORTABLE_REDUCTIONS
+// to keep any() and all() (Oclgrind's interpreter has no llvm.vector.reduce.*; the engine defines
+// it there).
+#if defined(__has_builtin) && !defined(REFRACT_PORTABLE_REDUCTIONS)
+#if __has_builtin(__builtin_reduce_and) && __has_builtin(__builtin_reduce_or)
+#define REFRACT_HAS_REDUCE 1
+#endif
+#endif
+#ifdef REFRACT_HAS_REDUCE
+#define refract_any_v(m) (__builtin_reduce_or(m) < 0)
+#define refract_all_v(m) (__builtin_reduce_and(m) < 0)
+#else
 #define refract_any_v(m) any(m)
 #define refract_all_v(m) all(m)
+#endif
 // A comparison of double lanes (long lanes) as the lane set's mask.
 #ifdef REFRACT_COMPUTE_DOUBLE
 #define refract_wide_mask_v(x) (x)

@@ -40,12 +40,16 @@ typedef ulong8 refract_bits8;
 typedef ulong16 refract_bits16;
 #define REFRACT_REAL_EXPONENT_MASK 0x7ff0000000000000ul
 #define REFRACT_REAL_MAGNITUDE_MASK 0x7ffffffffffffffful
-// Exponent bits of 2^-1022, of 2^1022 and of 2^1023 (twice the bias), for refract_rescale_pow2.
 #define REFRACT_REAL_EPSILON DBL_EPSILON
 #define REFRACT_REAL_MIN DBL_MIN
+// For refract_rescale_pow2 and refract_in_unit_binade: the exponent bits of 2^-1022 (ONE) and of
+// 2^1021 (TOP, the clamp), the bits of 2^1023 (TWO_BIAS: twice the bias) and of 2^1022
+// (TWO_BIAS_HALF), and the exponent bits of 1/2 (EXPONENT_HALF, the binade [1/2, 1)).
 #define REFRACT_REAL_EXPONENT_ONE 0x0010000000000000ul
-#define REFRACT_REAL_EXPONENT_TOP 0x7fd0000000000000ul
+#define REFRACT_REAL_EXPONENT_TOP 0x7fc0000000000000ul
 #define REFRACT_REAL_TWO_BIAS 0x7fe0000000000000ul
+#define REFRACT_REAL_TWO_BIAS_HALF 0x7fd0000000000000ul
+#define REFRACT_REAL_EXPONENT_HALF 0x3fe0000000000000ul
 #define refract_as_real1(x) as_double(x)
 #define refract_as_real4(x) as_double4(x)
 #define refract_as_real8(x) as_double8(x)
@@ -83,9 +87,12 @@ typedef uint16 refract_bits16;
 #define REFRACT_REAL_MAGNITUDE_MASK 0x7fffffffu
 #define REFRACT_REAL_EPSILON FLT_EPSILON
 #define REFRACT_REAL_MIN FLT_MIN
+// As for double: 2^-126 (ONE), 2^125 (TOP), 2^127 (TWO_BIAS), 2^126 (TWO_BIAS_HALF), 1/2.
 #define REFRACT_REAL_EXPONENT_ONE 0x00800000u
-#define REFRACT_REAL_EXPONENT_TOP 0x7e800000u
+#define REFRACT_REAL_EXPONENT_TOP 0x7e000000u
 #define REFRACT_REAL_TWO_BIAS 0x7f000000u
+#define REFRACT_REAL_TWO_BIAS_HALF 0x7e800000u
+#define REFRACT_REAL_EXPONENT_HALF 0x3f000000u
 #define refract_as_real1(x) as_float(x)
 #define refract_as_real4(x) as_float4(x)
 #define refract_as_real8(x) as_float8(x)

@@ -15,6 +15,11 @@ REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_make_vec3)(refract_real_v x, re
 REFRACT_INLINE refract_real_v REFRACT_FN(refract_dot3)(refract_vec3_v a, refract_vec3_v b) {
   return a.x * b.x + a.y * b.y + a.z * b.z;
 }
+// a·b with the products fused into the sum: two roundings fewer, and two operations (|I|^2 and
+// |N|^2 of the geometry of incidence, the stable Heckbert form's |eta (I_hat + c1 N_hat)|^2).
+REFRACT_INLINE refract_real_v REFRACT_FN(refract_dot3_fused)(refract_vec3_v a, refract_vec3_v b) {
+  return fma(a.z, b.z, fma(a.y, b.y, a.x * b.x));
+}
 REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_scale3)(refract_vec3_v a, refract_real_v s) {
   return REFRACT_FN(refract_make_vec3)(a.x * s, a.y * s, a.z * s);
 }
@@ -66,27 +71,35 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_is_zero3)(refract_vec3_v a) {
 // the components compared as bits: at least the exponent mask is Inf or NaN, 0 is +-0 in every
 // component. Exact, unaffected by -cl-finite-math-only, and two integer maxima where a test per
 // component took twelve operations (the batch kernel tests I and N of every ray).
-REFRACT_INLINE refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
+REFRACT_INLINE refract_bits_v REFRACT_FN(refract_largest_magnitude_bits)(refract_vec3_v a) {
   const refract_bits_v magnitude = (refract_bits_v)REFRACT_REAL_MAGNITUDE_MASK;
   refract_bits_v m = max(refract_as_bits_v(a.x) & magnitude, refract_as_bits_v(a.y) & magnitude);
-  m = max(m, refract_as_bits_v(a.z) & magnitude);
+  return max(m, refract_as_bits_v(a.z) & magnitude);
+}
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
+  refract_bits_v m = REFRACT_FN(refract_largest_magnitude_bits)(a);
   return (m >= (refract_bits_v)REFRACT_REAL_EXPONENT_MASK) | (m == (refract_bits_v)(0));
 }
-// Multiplies a by the power of two that brings its largest component into [1, 2) (into [1, 4)
+// Multiplies a by the power of two that brings its largest component into [1/2, 1) (into [1, 4)
 // for components of 2^126 and more in float, 2^1022 in double; a subnormal largest component is
-// scaled by the largest normal power of two). Exact, so scale-free formulas give bit-identical
+// scaled by 2^125, 2^1021 in double). A unit vector's largest component is in [1/sqrt(3), 1): for
+// almost every unit vector the power is 1, and refract_incidence_of skips the scaling (its
+// result is the same bit for bit). Exact, so scale-free formulas give bit-identical
 // results, and |a|^2 can neither overflow nor underflow. The power of two is built from the
 // exponent bits (integer operations): ilogb and ldexp on vectors cost more than the formula.
 REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a) {
-  const refract_bits_v exponent_mask = (refract_bits_v)REFRACT_REAL_EXPONENT_MASK;
-  refract_bits_v e = max(refract_as_bits_v(a.x) & exponent_mask,
-                         max(refract_as_bits_v(a.y) & exponent_mask,
-                             refract_as_bits_v(a.z) & exponent_mask));
+  refract_bits_v e = REFRACT_FN(refract_largest_magnitude_bits)(a) &
+                     (refract_bits_v)REFRACT_REAL_EXPONENT_MASK;
   // Biased exponent E of the largest component, clamped to [1, max - 1]; 2^(bias - E) has the
   // biased exponent 2 bias - E, i.e. the bits (2 bias) << mantissa minus E's bits.
   e = clamp(e, (refract_bits_v)REFRACT_REAL_EXPONENT_ONE, (refract_bits_v)REFRACT_REAL_EXPONENT_TOP);
-  refract_real_v s = refract_as_real_v((refract_bits_v)REFRACT_REAL_TWO_BIAS - e);
+  refract_real_v s = refract_as_real_v((refract_bits_v)REFRACT_REAL_TWO_BIAS_HALF - e);
   return REFRACT_FN(refract_scale3)(a, s);
+}
+// Whether the largest component of a is in [1/2, 1), where refract_rescale_pow2 multiplies by 1.
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_in_unit_binade)(refract_vec3_v a) {
+  return (REFRACT_FN(refract_largest_magnitude_bits)(a) &
+          (refract_bits_v)REFRACT_REAL_EXPONENT_MASK) == (refract_bits_v)REFRACT_REAL_EXPONENT_HALF;
 }
 // a x b, each component one product and one fma.
 REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3)(refract_vec3_v a, refract_vec3_v b) {
@@ -124,17 +137,20 @@ REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3_accurate)(refract_vec3_v
 //    (~2^-103 in double).
 // Under float-fast's licence to reassociate, the compiler may drop the error terms: then the
 // products and one sum in double decide it (exact unless |a·b| < 2^-52 |a||b|).
-REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a, refract_vec3_v b) {
-  // The rounded dot product first: its error is at most 3u (|a_x b_x| + |a_y b_y| + |a_z b_z|)
-  // (u = epsilon/2) plus 3 times the underflow threshold (a product that underflows, or is
-  // flushed to zero, is off by less than REFRACT_REAL_MIN), so beyond 4 epsilon (8u) of that sum
-  // plus 4 REFRACT_REAL_MIN its sign is exact. Only where a lane is nearer to grazing (or not finite) does the lane set pay for the
-  // exact sign below.
+// products_bound: at least |a_x b_x| + |a_y b_y| + |a_z b_z| (refract_dot3_positive passes that sum;
+// the batch kernel of the stable forms (|a|^2 + |b|^2)/2, which it computes for the lengths anyway).
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive_within)(refract_vec3_v a,
+                                                                 refract_vec3_v b,
+                                                                 refract_real_v products_bound) {
+  // The rounded dot product first: its error is at most 3u products_bound (u = epsilon/2) plus 3
+  // times the underflow threshold (a product that underflows, or is flushed to zero, is off by
+  // less than REFRACT_REAL_MIN), so beyond 4 epsilon (8u) of the bound plus 4 REFRACT_REAL_MIN its
+  // sign is exact (a bound rounded a few u low still leaves the margin above 3u). Only where a
+  // lane is nearer to grazing (or not finite) does the lane set pay for the exact sign below.
   {
-    refract_real_v p1 = a.x * b.x, p2 = a.y * b.y, p3 = a.z * b.z;
-    refract_real_v rounded = p1 + p2 + p3;
-    refract_real_v margin = fma(fabs(p1) + fabs(p2) + fabs(p3), REFRACT_R(4) * REFRACT_REAL_EPSILON,
-                                REFRACT_R(4) * REFRACT_REAL_MIN);
+    refract_real_v rounded = REFRACT_FN(refract_dot3)(a, b);
+    refract_real_v margin =
+        fma(products_bound, REFRACT_R(4) * REFRACT_REAL_EPSILON, REFRACT_R(4) * REFRACT_REAL_MIN);
     if (refract_all_v(fabs(rounded) > margin)) return rounded > REFRACT_R(0);
   }
 #if REFRACT_SIDE_FROM_EXACT_PRODUCTS
@@ -160,6 +176,11 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a
   return t + (((e1 + e2) + e3) + (q1 + q2)) > REFRACT_R(0);
 #endif
 }
+// The same with the bound from the products themselves.
+REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a, refract_vec3_v b) {
+  return REFRACT_FN(refract_dot3_positive_within)(
+      a, b, fabs(a.x * b.x) + fabs(a.y * b.y) + fabs(a.z * b.z));
+}
 
 // The geometry of incidence for formulas that take I and N of any non-zero finite length (the
 // stable forms): I and N are rescaled by powers of two (exact) and normalised, and
@@ -180,9 +201,21 @@ typedef struct {
 REFRACT_INLINE REFRACT_FN(refract_incidence)
     REFRACT_FN(refract_incidence_of)(refract_vec3_v i, refract_vec3_v n) {
   REFRACT_FN(refract_incidence) g;
-  refract_vec3_v is = REFRACT_FN(refract_rescale_pow2)(i), ns = REFRACT_FN(refract_rescale_pow2)(n);
-  refract_real_v length_i = REFRACT_SQRT(REFRACT_FN(refract_dot3)(is, is));
-  refract_real_v length_n = REFRACT_SQRT(REFRACT_FN(refract_dot3)(ns, ns));
+  // Rescaled only where a lane needs it: a unit vector's power of two is 1 (refract_rescale_pow2),
+  // so the lane set of unit rays skips the integer work and the products, with the same bits.
+  refract_vec3_v is = i, ns = n;
+  // |I|^2 and |N|^2 of the inputs as given are also the batch kernel's bound for the side test
+  // (trace_rays.cl): one copy.
+  refract_real_v square_i = REFRACT_FN(refract_dot3_fused)(i, i);
+  refract_real_v square_n = REFRACT_FN(refract_dot3_fused)(n, n);
+  if (!refract_all_v(REFRACT_FN(refract_in_unit_binade)(i) & REFRACT_FN(refract_in_unit_binade)(n))) {
+    is = REFRACT_FN(refract_rescale_pow2)(i);
+    ns = REFRACT_FN(refract_rescale_pow2)(n);
+    square_i = REFRACT_FN(refract_dot3_fused)(is, is);
+    square_n = REFRACT_FN(refract_dot3_fused)(ns, ns);
+  }
+  refract_real_v length_i = REFRACT_SQRT(square_i);
+  refract_real_v length_n = REFRACT_SQRT(square_n);
   // One division for both inverse lengths: 1/(|I||N|), then 1/|N| = |I|/(|I||N|).
   refract_real_v inverse_in = REFRACT_DIV(REFRACT_R(1), length_i * length_n);
   refract_real_v inverse_n = inverse_in * length_i;

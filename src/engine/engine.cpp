@@ -102,9 +102,11 @@ Engine::Impl::CachedProgram& Engine::Impl::get_program(const KernelConfig& confi
   std::string options = config.build_options();
   // Oclgrind 21.10 cannot run the llvm.experimental.noalias.scope.decl calls its clang leaves
   // where it inlines functions marked always_inline (kernels/types/refract_types.h,
-  // REFRACT_INLINE): there the kernel functions are plain inline, which changes no result.
+  // REFRACT_INLINE): there the kernel functions are plain inline, which changes no result. Nor
+  // has it llvm.vector.reduce.*, Clang's lowering of the lane reductions (kernels/types/lanes.h):
+  // there the kernels keep OpenCL's any() and all() (the same decisions).
   if (info.platform_name.find("Oclgrind") != std::string::npos)
-    options += " -DREFRACT_INLINE=inline";
+    options += " -DREFRACT_INLINE=inline -DREFRACT_PORTABLE_REDUCTIONS";
 
   if (needs_fp64(config.precision) && !info.fp64) {
     std::lock_guard relock(mutex);

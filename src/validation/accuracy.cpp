@@ -20,7 +20,7 @@ std::vector<Variant> all_variants() {
 
 double conditioned_bound(const Variant& v) {
   // The worst measured over every hard-case family, 3 seeds x 1024 rays per batch (PoCL on the
-  // CPU, docs/accuracy.md, "The bound per tier"), with a margin of about 10 %: float-fast 5.4,
+  // CPU, docs/accuracy.md, "The bound per tier"), with a margin of about 10 %: float-fast 5.6,
   // float and float-correct 7.7, mixed 0.77, double 7.5.
   switch (v.precision) {
     case Precision::float_fast:

@@ -285,6 +285,56 @@ TEST(Kernels, WhittedScaleFree) {
   }
 }
 
+// A ray's result does not depend on the rays beside it. The lane-set shortcuts of the 16-lane
+// kernel (no rescaling where every lane's I and N have their largest component in [1/2, 1), the
+// side test's rounded filter, the equal-index select) must give the bits of the paths they skip:
+// 32 unit rays traced 16 to a work-item; then with ray 5 changed so that its lane set takes each
+// slow path (a long I, a short N, a largest component of exactly 1, a near-grazing ray, equal
+// indices for none: the indices are shared); then each ray alone (the one-ray tail).
+TEST(Kernels, StableResultsDoNotDependOnTheLaneSet) {
+  Engine& engine = shared_engine();
+  const std::uint64_t seed = test_seed(12);
+  for (Precision p : {Precision::float32, Precision::mixed, Precision::float64})
+    for (Method m : {Method::heckbert, Method::whitted, Method::other}) {
+      SCOPED_TRACE(std::string(to_string(m)) + " " + std::string(to_string(p)));
+      const Rays base = random_rays(32, seed, p, true);
+      RunSpec spec;
+      spec.options = {m, Form::stable, p, 16};
+      const Results ref = run(engine, base, 1.0, 1.5, spec);
+      const Vec3<double> i5 = base.i(5), n5 = base.n(5);
+      // Ray 5 nearly grazing: the tangent of its surface plus 2^-30 of its normal.
+      const Vec3<double> grazing = normalize(i5 - n5 * dot(i5, n5)) - n5 * 0x1p-30;
+      const std::vector<std::pair<Vec3<double>, Vec3<double>>> neighbours = {
+          {i5 * 0x1p40, n5},
+          {i5, n5 * 0x1p-30},
+          {Vec3<double>{0, 0, -1}, Vec3<double>{0, 0, 1}},
+          {grazing, n5}};
+      for (std::size_t v = 0; v < neighbours.size(); ++v) {
+        const auto& [i, n] = neighbours[v];
+        Rays changed = base;
+        for (int c = 0; c < 3; ++c) {
+          changed.incident[15 + c] = stores_double(p) ? (&i.x)[c] : float((&i.x)[c]);
+          changed.normal[15 + c] = stores_double(p) ? (&n.x)[c] : float((&n.x)[c]);
+        }
+        const Results res = run(engine, changed, 1.0, 1.5, spec);
+        for (std::size_t k = 0; k < base.size(); ++k) {
+          if (k == 5) continue;
+          EXPECT_EQ(res.t(k), ref.t(k)) << "ray " << k << " beside neighbour " << v;
+          EXPECT_EQ(res.r(k), ref.r(k)) << "ray " << k << " beside neighbour " << v;
+          EXPECT_EQ(res.status[k], ref.status[k]) << "ray " << k << " beside neighbour " << v;
+        }
+      }
+      for (std::size_t k = 0; k < base.size(); ++k) {
+        Rays one;
+        one.push(base.i(k), base.n(k));
+        const Results alone = run(engine, one, 1.0, 1.5, spec);
+        EXPECT_EQ(alone.t(0), ref.t(k)) << "ray " << k << " alone";
+        EXPECT_EQ(alone.r(0), ref.r(k)) << "ray " << k << " alone";
+        EXPECT_EQ(alone.status[0], ref.status[k]) << "ray " << k << " alone";
+      }
+    }
+}
+
 TEST(Kernels, InvalidInputsGiveStatus2AndZeroVectors) {
   Engine& engine = shared_engine();
   const double inf = INFINITY, nan = NAN;

@@ -3,9 +3,11 @@
 # refract-bench binary:
 #   before  the kernels of d94ebc5 (before issue #12), through REFRACT_KERNEL_DIR
 #   first   issue #12's stable forms as they first landed (fbdbbf8), through REFRACT_KERNEL_DIR
-#   after   today's kernels, embedded (every kernel function inlined, the exact side of I·N only
+#   inlined the kernels of a6470aa (every kernel function inlined, the exact side of I·N only
 #           where the rounded dot product cannot tell, the equal-index select only where a lane
-#           has equal indices)
+#           has equal indices), through REFRACT_KERNEL_DIR
+#   after   today's kernels, embedded (lane reductions as one mask test, the geometry once per
+#           ray and no rescaling of unit vectors, Heckbert's choice of form without sin^2)
 # The old folders are today's kernels folder with the files those commits had in their own
 # versions (the host includes files added since, e.g. the surface effects', which the benchmark's
 # kernels do not use). d94ebc5's kernels read REFRACT_METHOD_WHITTED where the host now passes
@@ -32,21 +34,25 @@ for w in 0 1; do
   git archive d94ebc5 "${changed[@]}" | tar -x -C "$old/w$w"
   sed -i "1i #define REFRACT_METHOD_WHITTED $w" "$old/w$w/kernels/trace_rays.cl"
 done
+mkdir -p "$old/inlined"
+git archive a6470aa kernels include | tar -x -C "$old/inlined"
 mkdir -p "$old/first"
 git archive HEAD kernels include | tar -x -C "$old/first"
 git archive fbdbbf8 "${first_changed[@]}" | tar -x -C "$old/first"
 sed -i "1i #define REFRACT_INLINE inline" "$old/first/kernels/types/refract_types.h"
 dir=docs/results/stability
-rm -f "$dir"/*.json "$dir"/*.txt
+rm -f "$dir"/{before,first,inlined,after}-*.{json,txt}  # the runs; peers.txt is kept
 common=(--sizes 16,24 --forms textbook,stable --precisions float --layouts planar --rays-per-item 16
-        --no-build --no-launch --no-accuracy --no-end-to-end --no-peers --no-roofline --repeats 7)
-for r in 1 2; do
+        --no-build --no-launch --no-accuracy --no-end-to-end --no-peers --no-roofline --repeats 15)
+for r in 1 2 3; do
   REFRACT_KERNEL_DIR="$old/w0/kernels" build/bench/refract-bench "${common[@]}" --methods heckbert,other \
     --json "$dir/before-ho-$r.json" >"$dir/before-ho-$r.txt"
   REFRACT_KERNEL_DIR="$old/w1/kernels" build/bench/refract-bench "${common[@]}" --methods whitted \
     --json "$dir/before-w-$r.json" >"$dir/before-w-$r.txt"
   REFRACT_KERNEL_DIR="$old/first/kernels" build/bench/refract-bench "${common[@]}" \
     --methods heckbert,whitted,other --json "$dir/first-$r.json" >"$dir/first-$r.txt"
+  REFRACT_KERNEL_DIR="$old/inlined/kernels" build/bench/refract-bench "${common[@]}" \
+    --methods heckbert,whitted,other --json "$dir/inlined-$r.json" >"$dir/inlined-$r.txt"
   build/bench/refract-bench "${common[@]}" --methods heckbert,whitted,other \
     --json "$dir/after-$r.json" >"$dir/after-$r.txt"
 done

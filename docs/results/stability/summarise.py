@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Summarises docs/results/stability/run.sh: per method, size and form, the median kernel time of
-the three kernel sets (before issue #12: d94ebc5; its stable forms as first landed: fbdbbf8;
-today's), medians of each run's median over the alternating runs, and stable/textbook in each."""
+the four kernel sets (before issue #12: d94ebc5; its stable forms as first landed: fbdbbf8; with
+every kernel function inlined: a6470aa; today's), the median over the alternating runs of each
+run's median, and stable/textbook as the median over the runs of each run's own ratio (both forms
+are measured in the same process, minutes apart from the other runs)."""
 import glob
 import json
 import os
@@ -12,28 +14,37 @@ d = sys.argv[1]
 
 
 def load(pattern):
-    times = {}
+    times, ratios = {}, {}
     for f in sorted(glob.glob(os.path.join(d, pattern))):
+        run = {}
         for r in json.load(open(f))["records"]:
             if r.get("kind") == "kernel":
                 key = (r["method"], r["log2_rays"], r["form"])
                 times.setdefault(key, []).append(r["kernel_s"])
-    return {k: statistics.median(v) for k, v in times.items()}
+                run[key] = r["kernel_s"]
+        for (m, n, form), t in run.items():
+            if form == "stable" and (m, n, "textbook") in run:
+                ratios.setdefault((m, n), []).append(t / run[(m, n, "textbook")])
+    return ({k: statistics.median(v) for k, v in times.items()},
+            {k: statistics.median(v) for k, v in ratios.items()})
 
 
-sets = [("before", load("before-*.json")), ("first", load("first-*.json")),
-        ("after", load("after-*.json"))]
-print("Kernel time, median over 2 alternating runs of each run's median (7 samples), float planar "
-      "r16, PoCL on the CPU; 2^16 rays fit in the cache, 2^24 do not. before: d94ebc5 (before "
-      "issue #12); first: fbdbbf8 (its stable forms as first landed); after: today's kernels.\n")
-print("| method | rays | form | before (µs) | first (µs) | after (µs) | after/first | "
-      "stable/textbook before | first | after |")
-print("|---|---|---|---|---|---|---|---|---|---|")
-after = sets[2][1]
+names = ["before", "first", "inlined", "after"]
+sets = [load("before-*.json"), load("first-*.json"), load("inlined-*.json"),
+        load("after-*.json")]
+runs = len(glob.glob(os.path.join(d, "after-*.json")))
+print(f"Kernel time, median over {runs} alternating runs of each run's median (15 samples), float "
+      "planar r16, PoCL on the CPU; 2^16 rays fit in the cache, 2^24 do not. before: d94ebc5 "
+      "(before issue #12); first: fbdbbf8 (its stable forms as first landed); inlined: a6470aa "
+      "(every kernel function inlined); after: today's kernels. stable/textbook: the median of "
+      "each run's ratio.\n")
+print("| method | rays | form | " + " | ".join(f"{n} (µs)" for n in names) +
+      " | after/inlined | stable/textbook " + " | ".join(names) + " |")
+print("|---" * (5 + 2 * len(names)) + "|")
+after = sets[-1][0]
 for (m, n, f) in sorted(after):
-    t = [s.get((m, n, f)) for _, s in sets]
-    q = [s.get((m, n, "stable"), float("nan")) / s.get((m, n, "textbook"), float("nan"))
-         for _, s in sets]
+    t = [s[0].get((m, n, f)) for s in sets]
+    q = [s[1].get((m, n), float("nan")) for s in sets]
     cells = " | ".join(f"{x * 1e6:.1f}" if x else "—" for x in t)
-    print(f"| {m} | 2^{n} | {f} | {cells} | {t[2] / t[1]:.3f} | "
-          f"{q[0]:.3f} | {q[1]:.3f} | {q[2]:.3f} |")
+    ratios = " | ".join(f"{x:.3f}" for x in q)
+    print(f"| {m} | 2^{n} | {f} | {cells} | {t[3] / t[2]:.3f} | {ratios} |")
