@@ -36,12 +36,7 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook_with_terms)(
   return total_internal_reflection;
 }
 
-// The geometry of incidence is not this form's: the note's algebra on I and N as given.
-REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook_with_incidence)(
-    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,
-    REFRACT_FN(refract_other_textbook_terms) k, refract_vec3_v* t) {
-  return REFRACT_FN(refract_other_textbook_with_terms)(i, n, k, t);
-}
+REFRACT_INCIDENCE_IGNORED(refract_other_textbook)
 
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v i, refract_vec3_v n,
                                                          refract_real_v eta_i, refract_real_v eta_t,
@@ -108,12 +103,7 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable_with_incidence)(
   return total_internal_reflection;
 }
 
-REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable_with_terms)(
-    refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_other_stable_terms) k,
-    refract_vec3_v* t) {
-  return REFRACT_FN(refract_other_stable_with_incidence)(i, n, REFRACT_FN(refract_incidence_of)(i, n),
-                                              k, t);
-}
+REFRACT_WITH_TERMS_FROM_INCIDENCE(refract_other_stable)
 
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable)(refract_vec3_v i, refract_vec3_v n,
                                                        refract_real_v eta_i, refract_real_v eta_t,

@@ -188,3 +188,23 @@ typedef float16 refract_store_t16;
     TERMS(REFRACT_TERM_SELECT)                                                               \
     return r;                                                                                \
   }
+
+// The two formula entries that only pass on to the other (written once here, expanded by the
+// formula files, per lane set like REFRACT_INDEX_TERMS):
+//  REFRACT_WITH_TERMS_FROM_INCIDENCE(formula): <formula>_with_terms(i, n, terms, t) of a form that
+//    works from the geometry of incidence, i.e. its _with_incidence given refract_incidence_of(i,
+//    n) (vec3.cl);
+//  REFRACT_INCIDENCE_IGNORED(formula): <formula>_with_incidence(i, n, g, terms, t) of a form that
+//    does not use it (the textbook forms: the note's algebra on I and N as given).
+#define REFRACT_WITH_TERMS_FROM_INCIDENCE(formula)                                        \
+  REFRACT_INLINE refract_mask_v REFRACT_FN(formula##_with_terms)(                         \
+      refract_vec3_v i, refract_vec3_v n, REFRACT_FN(formula##_terms) k, refract_vec3_v* t) { \
+    return REFRACT_FN(formula##_with_incidence)(i, n, REFRACT_FN(refract_incidence_of)(i, n), \
+                                                k, t);                                    \
+  }
+#define REFRACT_INCIDENCE_IGNORED(formula)                                                \
+  REFRACT_INLINE refract_mask_v REFRACT_FN(formula##_with_incidence)(                     \
+      refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,                \
+      REFRACT_FN(formula##_terms) k, refract_vec3_v* t) {                                 \
+    return REFRACT_FN(formula##_with_terms)(i, n, k, t);                                  \
+  }

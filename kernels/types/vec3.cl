@@ -76,6 +76,10 @@ REFRACT_INLINE refract_bits_v REFRACT_FN(refract_largest_magnitude_bits)(refract
   refract_bits_v m = max(refract_as_bits_v(a.x) & magnitude, refract_as_bits_v(a.y) & magnitude);
   return max(m, refract_as_bits_v(a.z) & magnitude);
 }
+// The exponent bits of a's largest component (of the largest of its exponents).
+REFRACT_INLINE refract_bits_v REFRACT_FN(refract_largest_exponent_bits)(refract_vec3_v a) {
+  return REFRACT_FN(refract_largest_magnitude_bits)(a) & (refract_bits_v)REFRACT_REAL_EXPONENT_MASK;
+}
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
   refract_bits_v m = REFRACT_FN(refract_largest_magnitude_bits)(a);
   return (m >= (refract_bits_v)REFRACT_REAL_EXPONENT_MASK) | (m == (refract_bits_v)(0));
@@ -88,8 +92,7 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
 // results, and |a|^2 can neither overflow nor underflow. The power of two is built from the
 // exponent bits (integer operations): ilogb and ldexp on vectors cost more than the formula.
 REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a) {
-  refract_bits_v e = REFRACT_FN(refract_largest_magnitude_bits)(a) &
-                     (refract_bits_v)REFRACT_REAL_EXPONENT_MASK;
+  refract_bits_v e = REFRACT_FN(refract_largest_exponent_bits)(a);
   // Biased exponent E of the largest component, clamped to [1, max - 1]; 2^(bias - E) has the
   // biased exponent 2 bias - E, i.e. the bits (2 bias) << mantissa minus E's bits.
   e = clamp(e, (refract_bits_v)REFRACT_REAL_EXPONENT_ONE, (refract_bits_v)REFRACT_REAL_EXPONENT_TOP);
@@ -98,8 +101,8 @@ REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a)
 }
 // Whether the largest component of a is in [1/2, 1), where refract_rescale_pow2 multiplies by 1.
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_in_unit_binade)(refract_vec3_v a) {
-  return (REFRACT_FN(refract_largest_magnitude_bits)(a) &
-          (refract_bits_v)REFRACT_REAL_EXPONENT_MASK) == (refract_bits_v)REFRACT_REAL_EXPONENT_HALF;
+  return REFRACT_FN(refract_largest_exponent_bits)(a) ==
+         (refract_bits_v)REFRACT_REAL_EXPONENT_HALF;
 }
 // a x b, each component one product and one fma.
 REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3)(refract_vec3_v a, refract_vec3_v b) {

@@ -287,10 +287,11 @@ TEST(Kernels, WhittedScaleFree) {
 
 // A ray's result does not depend on the rays beside it. The lane-set shortcuts of the 16-lane
 // kernel (no rescaling where every lane's I and N have their largest component in [1/2, 1), the
-// side test's rounded filter, the equal-index select) must give the bits of the paths they skip:
-// 32 unit rays traced 16 to a work-item; then with ray 5 changed so that its lane set takes each
-// slow path (a long I, a short N, a largest component of exactly 1, a near-grazing ray, equal
-// indices for none: the indices are shared); then each ray alone (the one-ray tail).
+// side test's rounded filter) must give the bits of the paths they skip: 32 unit rays traced 16
+// to a work-item; then with ray 5 changed so that its lane set takes each slow path (a long I and
+// a short N: rescaled; a largest component of exactly 1: rescaled by 1/2; a near-grazing ray: the
+// exact side); then each ray alone (the one-ray tail). The equal-index select is not a neighbour's
+// doing here: with shared indices every lane has the same two.
 TEST(Kernels, StableResultsDoNotDependOnTheLaneSet) {
   Engine& engine = shared_engine();
   const std::uint64_t seed = test_seed(12);
