@@ -14,6 +14,7 @@ std::string Variant::label() const {
                   std::string(refract::to_string(layout)) + " r" + std::to_string(rays_per_item);
   if (streaming == refract::TraceOptions::Streaming::always) s += " streamed";
   if (streaming == refract::TraceOptions::Streaming::never) s += " cached";
+  if (prefetch_rays >= 0) s += " prefetch " + std::to_string(prefetch_rays);
   return s;
 }
 
@@ -27,7 +28,8 @@ std::vector<Variant> Options::variants() const {
         for (refract::Form form : forms)
           for (int rpi : rays_per_item)
             for (refract::TraceOptions::Streaming st : streaming)
-              out.push_back({method, form, precision, layout, rpi, st});
+              for (int prefetch : prefetch_rays)
+                out.push_back({method, form, precision, layout, rpi, st, prefetch});
     }
   return out;
 }
@@ -141,6 +143,12 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
           ->delimiter(',')
           ->capture_default_str()
           ->check(CLI::IsMember({"auto", "always", "never"}));
+  std::vector<std::string> prefetch{"auto"};
+  app.add_option("--prefetch-rays", prefetch,
+                 "Software prefetch distance in rays, one variant each: auto (the library's "
+                 "choice: 64 on CPUs), or 0 (none) to 4096 (default auto)")
+      ->delimiter(',')
+      ->capture_default_str();
   auto* o_repeats =
       app.add_option("--repeats", o.repeats, "Timed samples per measurement (--quick: 5)")
           ->capture_default_str()
@@ -278,6 +286,22 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
       if (std::find(o.streaming.begin(), o.streaming.end(), mode) == o.streaming.end())
         o.streaming.push_back(mode);
     }
+    for (const std::string& p : prefetch) {
+      int rays = -1;
+      if (p != "auto") {
+        std::size_t used = 0;
+        try {
+          rays = std::stoi(p, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used != p.size() || rays < 0 || rays > 4096)
+          throw CLI::ValidationError(
+              "--prefetch-rays", "'" + p + "' is neither auto nor a number of rays in [0, 4096]");
+      }
+      if (std::find(o.prefetch_rays.begin(), o.prefetch_rays.end(), rays) == o.prefetch_rays.end())
+        o.prefetch_rays.push_back(rays);
+    }
     if (o.quick) {
       auto has = [](const auto& list, const auto& value) {
         return std::find(list.begin(), list.end(), value) != list.end();
@@ -286,7 +310,11 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
         if (has(o.methods, v.method) && has(o.forms, v.form) && has(o.precisions, v.precision) &&
             has(o.layouts, v.layout) && has(o.rays_per_item, v.rays_per_item) &&
             has(o.streaming, v.streaming))
-          o.spread.push_back(v);
+          for (int p : o.prefetch_rays) {
+            Variant w = v;
+            w.prefetch_rays = p;
+            o.spread.push_back(w);
+          }
       if (o.spread.empty())
         throw CLI::ValidationError("--quick",
                                    "no variant of the quick spread passes these filters (without "

@@ -19,6 +19,8 @@ struct Variant {
   int rays_per_item;
   /// Output stores: automatic (the library's choice), always streaming, or never.
   refract::TraceOptions::Streaming streaming = refract::TraceOptions::Streaming::automatic;
+  /// Software prefetch distance in rays (TraceOptions::prefetch_rays): -1 the library's choice.
+  int prefetch_rays = -1;
 
   refract::TraceOptions trace_options() const {
     refract::TraceOptions o;
@@ -27,10 +29,12 @@ struct Variant {
     o.precision = precision;
     o.rays_per_item = rays_per_item;
     o.streaming = streaming;
+    o.prefetch_rays = prefetch_rays;
     return o;
   }
   Storage storage() const { return storage_of(precision); }
   /// "heckbert stable float packed r4", plus " streamed" / " cached" where streaming is forced
+  /// and " prefetch N" where the prefetch distance is
   std::string label() const;
 };
 
@@ -42,6 +46,7 @@ struct Options {
   std::vector<refract::Layout> layouts;
   std::vector<int> rays_per_item;
   std::vector<refract::TraceOptions::Streaming> streaming;
+  std::vector<int> prefetch_rays;  ///< -1: the library's choice.
 
   int repeats = 7;              ///< Timed samples per competitor (after the warm-up round).
   double min_sample_s = 0.005;  ///< A sample repeats a call until it lasts this long.

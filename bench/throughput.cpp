@@ -636,6 +636,7 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
       r["streaming"] = v.streaming == refract::TraceOptions::Streaming::always  ? "always"
                        : v.streaming == refract::TraceOptions::Streaming::never ? "never"
                                                                                 : "auto";
+      r["prefetch_rays"] = v.prefetch_rays >= 0 ? Record(v.prefetch_rays) : Record("auto");
       check_fields(r, "", c);
       if (!c.samples.empty()) {
         r = summary_fields(r, "kernel", summarize(c.samples));

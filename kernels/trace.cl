@@ -24,6 +24,8 @@
 //   REFRACT_LAYOUT_ALIGNED(plane_stride)  whether 64-byte aligned buffers keep every wide store
 //                             on whole 64-byte lines (a condition of the aligned and streaming
 //                             stores)
+//   REFRACT_LAYOUT_PLANES     how many regions plane_stride elements apart hold a ray (3 for
+//                             planar, 1 for the others): the regions the prefetch below reaches
 //   REFRACT_FN(load_rays)(p, first, plane_stride),
 //   REFRACT_FN(store_rays)(p, first, plane_stride, v, store_kind)
 //                             rays first .. first + REFRACT_LANES - 1 of a direction buffer
@@ -44,6 +46,8 @@
 //                          its code)
 //   REFRACT_FAST, REFRACT_COMPUTE_DOUBLE, REFRACT_STORAGE_DOUBLE  the precision tier
 //                          (refract_types.h)
+//   REFRACT_PREFETCH_RAYS  how many rays ahead of its own a work-item prefetches I and N
+//                          (KernelConfig::prefetch_rays; 0: no prefetch)
 // Argument stream_outputs (set per launch, TraceOptions::streaming): 8- and 16-ray work-items
 // write their outputs with streaming stores where every output is 64-byte aligned (and with
 // ordinary whole-vector stores there otherwise; vector_io.cl, REFRACT_STORE_*).
@@ -56,6 +60,22 @@
 // formula's index terms are computed from the arguments, once for each side of the surface (work
 // the compiler hoists out of PoCL's loop over the work-items), not per ray.
 #define REFRACT_SHARED_INDICES (REFRACT_INDICES == REFRACT_INDICES_ARGUMENTS)
+
+// The lines that hold rays first .. first + REFRACT_LANES - 1 of a direction buffer, into the
+// cache, for a work-item REFRACT_PREFETCH_RAYS rays behind: on the CPU the hardware prefetchers
+// alone left ~10 % of the memory bandwidth unused at 2^24 rays, and more where a work-item has
+// more arithmetic to do (the stable forms), because fewer work-items' loads are then in flight at
+// once (docs/benchmark.md, "Software prefetch"). Clang's builtin is a hint that never faults; the
+// kernel prefetches only rays of the batch all the same (devices other than the CPU get 0).
+REFRACT_INLINE void prefetch_rays(__global const vec_store_t* p, ulong first, ulong plane_stride) {
+#if defined(__clang__)
+  const int bytes = REFRACT_LANES * RAY_ELEMENTS * (int)sizeof(vec_store_t);
+  for (int plane = 0; plane < REFRACT_LAYOUT_PLANES; ++plane)
+    for (int b = 0; b < bytes; b += 64)
+      __builtin_prefetch((__global const char*)(p + plane * plane_stride + RAY_ELEMENTS * first) + b,
+                         0, 3);
+#endif
+}
 
 // One ray: indices, load, trace, store. The whole of a one-ray build, and the tail of the others
 // (which never streams).
@@ -140,6 +160,10 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
       const ulong output_addresses = 0 REFRACT_OUTPUTS(REFRACT_OR_ADDRESS);
       if ((output_addresses & 63ul) == 0 && REFRACT_LAYOUT_ALIGNED(plane_stride))
         store_kind = stream_outputs != 0 ? REFRACT_STORE_STREAMING : REFRACT_STORE_ALIGNED;
+    }
+    if (REFRACT_PREFETCH_RAYS > 0 && first + REFRACT_PREFETCH_RAYS + REFRACT_RAYS_PER_ITEM <= count) {
+      prefetch_rays(incident, first + REFRACT_PREFETCH_RAYS, plane_stride);
+      prefetch_rays(normal, first + REFRACT_PREFETCH_RAYS, plane_stride);
     }
     if (first + REFRACT_RAYS_PER_ITEM <= count) {
       refract_real_v e1 = (refract_real_v)(eta1), e2 = (refract_real_v)(eta2);

@@ -65,12 +65,12 @@ REFRACT_INLINE REFRACT_FN(ray_result)
   REFRACT_FN(refract_incidence) g;
   refract_mask_v total_internal_reflection;
   if (REFRACT_ANY_LENGTH) {
-    // Of N as given, then turned to I's side: negating N negates N_hat and c1 (exactly, up to the
-    // sign of a zero) and leaves the tangential part and sin^2 as they are; the largest
-    // magnitudes of I and N are then those the validation above computes (one copy).
-    g = REFRACT_FN(refract_incidence_of)(i, n);
-    g.normal = REFRACT_FN(refract_select3)(g.normal, REFRACT_FN(refract_neg3)(g.normal), leaving);
-    g.cos1 = leaving ? -g.cos1 : g.cos1;
+    // Of N as given, turned to I's side (refract_incidence_turned): the squares of I and N and
+    // their dot product are then those the side test computes (one copy). Rays into a medium at
+    // least as dense (eta_i <= eta_t, as the formulas' `denser` term) take the cancelling
+    // tangential part.
+    g = REFRACT_FN(refract_incidence_turned)(i, n, leaving,
+                                             leaving ? eta2 <= eta1 : eta1 <= eta2);
     total_internal_reflection =
         REFRACT_METHOD(_with_incidence)(i, n_oriented, g, terms, &refracted);
   } else {

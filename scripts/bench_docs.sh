@@ -24,14 +24,15 @@ declare -A runs=(
   [methods]="--sizes 18,20 --methods heckbert,whitted,other --forms textbook,stable --precisions float --layouts planar --rays-per-item 16 --no-peers --no-launch --no-build --no-accuracy --no-end-to-end --repeats 9"
   [mixed]="--sizes 20,24 --methods heckbert --forms stable --precisions mixed,double --layouts packed,planar --rays-per-item 8,16 --no-build --no-accuracy --no-launch --no-peers"
   [oct32-streaming]="--sizes 20,24 --methods heckbert --forms stable --precisions float --layouts oct32,planar --rays-per-item 16 --streaming always,never --no-build --no-launch --no-accuracy --no-end-to-end --no-peers"
+  [prefetch]="--sizes 16,20,24 --methods heckbert --forms textbook,stable --precisions float,double --layouts planar,packed --rays-per-item 8,16 --prefetch-rays 0,64,96 --no-build --no-accuracy --no-launch --no-end-to-end --repeats 9"
   [large]="--large-log2 28 --no-kernel --no-peers --no-launch --no-build --no-accuracy --sizes 24"
   # The effects ladder (bench/effects): its own binary.
   [effects]="@effects --log2 24 --repeats 7"
   [effects-cached]="@effects --log2 24 --repeats 7 --streaming never"
   [effects-streamed]="@effects --log2 24 --repeats 7 --streaming always"
 )
-order=(quick sizes threshold methods mixed rays-per-item oct32-streaming large effects effects-cached
-       effects-streamed all-2e24)
+order=(quick sizes threshold methods mixed rays-per-item oct32-streaming prefetch large effects
+       effects-cached effects-streamed all-2e24)
 (($#)) && order=("$@")
 
 for name in "${order[@]}"; do

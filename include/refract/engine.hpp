@@ -53,6 +53,12 @@ struct TraceOptions {
     never,
   };
   Streaming streaming = Streaming::automatic;
+  /// Software prefetch: each work-item of 4 or more rays asks for the lines of I and N this many
+  /// rays ahead of its own (0 = none, at most 4096). -1 = the library's choice: on CPUs 64 for 16
+  /// rays per work-item and for the double tier at 8 (the hardware prefetchers alone left 12-23 %
+  /// of the time on the table at 2^24 rays there), else 0 (it measured slower for float at 8;
+  /// docs/benchmark.md, "Software prefetch"); on other devices 0 (not measured).
+  int prefetch_rays = -1;
 };
 
 /// Where streaming stores start to pay on a device, from a measurement: the batch kernel (Heckbert,
@@ -83,6 +89,9 @@ struct REFRACT_ENGINE_API KernelConfig {
   Precision precision = Precision::float32;
   Layout layout = Layout::packed;
   int rays_per_item = 4;
+  /// Rays ahead of its own whose I and N a work-item of 4 or more rays prefetches: 0 (none) to
+  /// 4096 (TraceOptions::prefetch_rays).
+  int prefetch_rays = 0;
   Outputs outputs;
   bool tir_handling = true;  ///< false: no TIR test (the scene cannot totally reflect any ray).
   TirPolicy tir_policy = TirPolicy::zero;
@@ -107,8 +116,9 @@ struct REFRACT_ENGINE_API KernelConfig {
   /// The OpenCL build options that select this configuration.
   std::string build_options() const;
   /// Throws ArgumentError naming the field if a value is outside its enumeration, rays_per_item
-  /// is not 1, 4, 8 or 16, no output is selected, a compact layout is asked to store double, or
-  /// per-ray interfaces are asked for without an interface or dispersion table.
+  /// is not 1, 4, 8 or 16, prefetch_rays is outside [0, 4096], no output is selected, a compact
+  /// layout is asked to store double, or per-ray interfaces are asked for without an interface or
+  /// dispersion table.
   void check() const;
   /// A number that identifies the configuration (equal configurations, equal keys), valid for
   /// configurations that pass check().

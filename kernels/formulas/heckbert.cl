@@ -9,7 +9,7 @@
 // clear, the zero vector (+0, +0, +0) where it is set.
 // Each form is four functions: <form>_index_terms(eta_i, eta_t), what it takes from the indices
 // alone; <form>_with_terms(i, n, terms, t), the rest, per ray; <form>_with_incidence(i, n, g,
-// terms, t), the same given g = refract_incidence_of(i, n) (vec3.cl; the textbook forms ignore
+// terms, t), the same given g, the geometry of I on N (vec3.cl; the textbook forms ignore
 // it), so that the batch kernel computes the geometry once for T, R and the Fresnel cosine; and
 // <form>(i, n, eta_i, eta_t, t), all in one (refract_types.h, REFRACT_INDEX_TERMS, says why the
 // index terms are apart).
@@ -51,8 +51,8 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3
 }
 
 // Stable form. I and N of any non-zero finite length (docs/numerics.md, "Heckbert", "Large
-// ratios"); the geometry (N_hat, c1, the tangential part of I_hat and sin^2 theta1, each accurate
-// relative to itself) from refract_incidence_of (vec3.cl).
+// ratios"); the geometry (N_hat, c1, the tangential part of I_hat and sin^2 theta1, accurate
+// relative to themselves where eta > 1) from refract_incidence_turned (vec3.cl).
 //  - cos^2(theta_t) from the better of two forms, per ray: 1 - eta^2 sin^2(theta1) where
 //    theta1 < 45 degrees (c1^2 > 1/2; either form is accurate near 45 degrees, and the test needs
 //    no sin^2): there c1's absolute error, amplified by eta^2, would dominate once eta >> 1
@@ -67,7 +67,8 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3
 //  For absurd ratios (eta sin theta1 beyond the largest finite value) cos^2 theta_t is -inf and
 //  the ray is reported as totally reflected, never as NaN; at exact normal incidence (I x N = 0)
 //  it is refracted, T = -N_hat.
-#define REFRACT_HECKBERT_STABLE_TERMS(X) X(real, eta) X(real, one_minus_eta2) X(mask, same_index)
+#define REFRACT_HECKBERT_STABLE_TERMS(X) X(real, eta) X(real, one_minus_eta2) X(mask, same_index) \
+  X(mask, denser)
 REFRACT_INDEX_TERMS(refract_heckbert_stable, REFRACT_HECKBERT_STABLE_TERMS)
 
 REFRACT_INLINE REFRACT_FN(refract_heckbert_stable_terms)
@@ -76,10 +77,13 @@ REFRACT_INLINE REFRACT_FN(refract_heckbert_stable_terms)
   k.eta = REFRACT_DIV(eta_i, eta_t);
   k.one_minus_eta2 = REFRACT_DIV(eta_t - eta_i, eta_t) * (REFRACT_R(1) + k.eta);
   k.same_index = eta_i == eta_t;
+  // The ray enters a medium at least as dense: the geometry may take the cheaper tangential
+  // part (vec3.cl, refract_incidence_turned).
+  k.denser = eta_i <= eta_t;
   return k;
 }
 
-// The per-ray part given the geometry of incidence g = refract_incidence_of(i, n) (vec3.cl): the
+// The per-ray part given the geometry of incidence g (vec3.cl, refract_incidence_turned): the
 // batch kernel computes g once for the formula, R and the Fresnel cosine.
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_stable_with_incidence)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,

@@ -45,7 +45,7 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v 
       i, n, REFRACT_FN(refract_other_textbook_index_terms)(eta_i, eta_t), t);
 }
 
-// Stable form. I and N of any non-zero finite length; the geometry from refract_incidence_of
+// Stable form. I and N of any non-zero finite length; the geometry from refract_incidence_turned
 // (vec3.cl), as in heckbert.cl. With the tangential part I_hat + c1 N_hat taken whole,
 // I_hat + beta N_hat = (I_hat + c1 N_hat) - sqrt(n^2 - sin^2 theta1) N_hat: no cancellation.
 //  - The radicand n^2 - 1 + c1^2 = n^2 - sin^2(theta1) from the better form per ray, as in
@@ -59,7 +59,7 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_textbook)(refract_vec3_v 
 //    division by n a multiplication by 1/n computed once per pair of indices.
 //  - eta_i == eta_t returns I unchanged where it is unit within rounding, else I_hat.
 #define REFRACT_OTHER_STABLE_TERMS(X) \
-  X(real, n_ratio) X(real, n2_minus_1) X(real, inverse_n) X(mask, same_index)
+  X(real, n_ratio) X(real, n2_minus_1) X(real, inverse_n) X(mask, same_index) X(mask, denser)
 REFRACT_INDEX_TERMS(refract_other_stable, REFRACT_OTHER_STABLE_TERMS)
 
 REFRACT_INLINE REFRACT_FN(refract_other_stable_terms)
@@ -72,10 +72,13 @@ REFRACT_INLINE REFRACT_FN(refract_other_stable_terms)
                      : (k.n_ratio - REFRACT_R(1)) * (k.n_ratio + REFRACT_R(1));
   k.inverse_n = REFRACT_DIV(REFRACT_R(1), k.n_ratio);
   k.same_index = eta_i == eta_t;
+  // The ray enters a medium at least as dense: the geometry may take the cheaper tangential
+  // part (vec3.cl, refract_incidence_turned).
+  k.denser = eta_i <= eta_t;
   return k;
 }
 
-// The per-ray part given the geometry of incidence g = refract_incidence_of(i, n) (vec3.cl): the
+// The per-ray part given the geometry of incidence g (vec3.cl, refract_incidence_turned): the
 // batch kernel computes g once for the formula, R and the Fresnel cosine.
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_other_stable_with_incidence)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,

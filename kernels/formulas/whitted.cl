@@ -51,7 +51,7 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_
 }
 
 // Stable form. I and N of any non-zero finite length; the geometry (N_hat, c1, the tangential
-// part of I_hat, sin^2 theta1) from refract_incidence_of (vec3.cl), as in heckbert.cl. With
+// part of I_hat, sin^2 theta1) from refract_incidence_turned (vec3.cl), as in heckbert.cl. With
 // I' = I_hat/c1, J = I' + N_hat = tangential/c1 and alpha = c1/sqrt(n^2 - sin^2 theta1), the note's
 // T' = alpha J - N_hat is tangential/s - N_hat, s = sqrt(n^2 - sin^2 theta1): multiplied through by
 // s, the division by c1 that blows up at grazing and the one by s that blows up at the critical
@@ -64,7 +64,8 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_textbook)(refract_vec3_
 // along the surface: only s'^2 < 0 is total reflection. eta_i == eta_t returns I unchanged where it
 // is unit within rounding, else I_hat (as the other two formulas do).
 #define REFRACT_WHITTED_STABLE_TERMS(X) \
-  X(real, sigma) X(real, sigma2) X(real, sigma2_n2) X(real, sigma_n) X(real, k) X(mask, same_index)
+  X(real, sigma) X(real, sigma2) X(real, sigma2_n2) X(real, sigma_n) X(real, k) \
+  X(mask, same_index) X(mask, denser)
 REFRACT_INDEX_TERMS(refract_whitted_stable, REFRACT_WHITTED_STABLE_TERMS)
 
 REFRACT_INLINE REFRACT_FN(refract_whitted_stable_terms)
@@ -83,10 +84,13 @@ REFRACT_INLINE REFRACT_FN(refract_whitted_stable_terms)
   terms.sigma_n = into_denser ? REFRACT_R(1) : r;
   terms.k = into_denser ? w : -w;  // K = sigma^2 (n^2 - 1)
   terms.same_index = eta_i == eta_t;
+  // The ray enters a medium at least as dense: the geometry may take the cheaper tangential
+  // part (vec3.cl, refract_incidence_turned).
+  terms.denser = eta_i <= eta_t;
   return terms;
 }
 
-// The per-ray part given the geometry of incidence g = refract_incidence_of(i, n) (vec3.cl): the
+// The per-ray part given the geometry of incidence g (vec3.cl, refract_incidence_turned): the
 // batch kernel computes g once for the formula, R and the Fresnel cosine.
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_whitted_stable_with_incidence)(
     refract_vec3_v i, refract_vec3_v n, REFRACT_FN(refract_incidence) g,

@@ -7,6 +7,7 @@
 #define convert_scalar_v(x) refract_convert_float_v(x)
 #define RAY_ELEMENTS 1
 #define REFRACT_LAYOUT_ALIGNED(plane_stride) 1
+#define REFRACT_LAYOUT_PLANES 1
 
 REFRACT_INLINE refract_vec3_v REFRACT_FN(load_rays)(__global const vec_store_t* p, ulong first,
                                             ulong plane_stride) {

@@ -8,6 +8,8 @@
 #define RAY_ELEMENTS 1
 // The planes start 64-byte aligned only if they are a multiple of 64 bytes apart.
 #define REFRACT_LAYOUT_ALIGNED(plane_stride) ((((plane_stride) * sizeof(vec_store_t)) & 63ul) == 0)
+// Three planes, plane_stride elements apart (the prefetch in trace.cl reaches each).
+#define REFRACT_LAYOUT_PLANES 3
 
 #if REFRACT_LANES == 1
 // One ray indexes each plane (p[plane_stride + k], not (p + plane_stride)[k]): the tail loop keeps

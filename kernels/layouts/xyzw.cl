@@ -9,6 +9,7 @@
 #define convert_scalar_v(x) refract_convert_store_v(x)
 #define RAY_ELEMENTS 4
 #define REFRACT_LAYOUT_ALIGNED(plane_stride) 1
+#define REFRACT_LAYOUT_PLANES 1
 
 #if REFRACT_LANES == 1
 REFRACT_INLINE refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulong plane_stride) {

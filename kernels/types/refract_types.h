@@ -42,14 +42,14 @@ typedef ulong16 refract_bits16;
 #define REFRACT_REAL_MAGNITUDE_MASK 0x7ffffffffffffffful
 #define REFRACT_REAL_EPSILON DBL_EPSILON
 #define REFRACT_REAL_MIN DBL_MIN
-// For refract_rescale_pow2 and refract_in_unit_binade: the exponent bits of 2^-1022 (ONE) and of
-// 2^1021 (TOP, the clamp), the bits of 2^1023 (TWO_BIAS: twice the bias) and of 2^1022
-// (TWO_BIAS_HALF), and the exponent bits of 1/2 (EXPONENT_HALF, the binade [1/2, 1)).
+// How far |v|^2 may be from 1 for refract_near_unit_inverse_length (vec3.cl).
+#define REFRACT_REAL_NEAR_UNIT 0x1p-20
+// For refract_rescale_pow2: the exponent bits of 2^-1022 (ONE) and of 2^1021 (TOP, the clamp),
+// the bits of 2^1023 (TWO_BIAS: twice the bias) and of 2^1022 (TWO_BIAS_HALF).
 #define REFRACT_REAL_EXPONENT_ONE 0x0010000000000000ul
 #define REFRACT_REAL_EXPONENT_TOP 0x7fc0000000000000ul
 #define REFRACT_REAL_TWO_BIAS 0x7fe0000000000000ul
 #define REFRACT_REAL_TWO_BIAS_HALF 0x7fd0000000000000ul
-#define REFRACT_REAL_EXPONENT_HALF 0x3fe0000000000000ul
 #define refract_as_real1(x) as_double(x)
 #define refract_as_real4(x) as_double4(x)
 #define refract_as_real8(x) as_double8(x)
@@ -87,12 +87,12 @@ typedef uint16 refract_bits16;
 #define REFRACT_REAL_MAGNITUDE_MASK 0x7fffffffu
 #define REFRACT_REAL_EPSILON FLT_EPSILON
 #define REFRACT_REAL_MIN FLT_MIN
-// As for double: 2^-126 (ONE), 2^125 (TOP), 2^127 (TWO_BIAS), 2^126 (TWO_BIAS_HALF), 1/2.
+#define REFRACT_REAL_NEAR_UNIT 0x1p-9f
+// As for double: 2^-126 (ONE), 2^125 (TOP), 2^127 (TWO_BIAS), 2^126 (TWO_BIAS_HALF).
 #define REFRACT_REAL_EXPONENT_ONE 0x00800000u
 #define REFRACT_REAL_EXPONENT_TOP 0x7e000000u
 #define REFRACT_REAL_TWO_BIAS 0x7f000000u
 #define REFRACT_REAL_TWO_BIAS_HALF 0x7e800000u
-#define REFRACT_REAL_EXPONENT_HALF 0x3f000000u
 #define refract_as_real1(x) as_float(x)
 #define refract_as_real4(x) as_float4(x)
 #define refract_as_real8(x) as_float8(x)
@@ -192,15 +192,15 @@ typedef float16 refract_store_t16;
 // The two formula entries that only pass on to the other (written once here, expanded by the
 // formula files, per lane set like REFRACT_INDEX_TERMS):
 //  REFRACT_WITH_TERMS_FROM_INCIDENCE(formula): <formula>_with_terms(i, n, terms, t) of a form that
-//    works from the geometry of incidence, i.e. its _with_incidence given refract_incidence_of(i,
-//    n) (vec3.cl);
+//    works from the geometry of incidence, i.e. its _with_incidence given the geometry of I on N
+//    (vec3.cl, refract_incidence_turned, with the terms' `denser`: the batch kernel's bits);
 //  REFRACT_INCIDENCE_IGNORED(formula): <formula>_with_incidence(i, n, g, terms, t) of a form that
 //    does not use it (the textbook forms: the note's algebra on I and N as given).
 #define REFRACT_WITH_TERMS_FROM_INCIDENCE(formula)                                        \
   REFRACT_INLINE refract_mask_v REFRACT_FN(formula##_with_terms)(                         \
       refract_vec3_v i, refract_vec3_v n, REFRACT_FN(formula##_terms) k, refract_vec3_v* t) { \
-    return REFRACT_FN(formula##_with_incidence)(i, n, REFRACT_FN(refract_incidence_of)(i, n), \
-                                                k, t);                                    \
+    return REFRACT_FN(formula##_with_incidence)(                                          \
+        i, n, REFRACT_FN(refract_incidence_turned)(i, n, (refract_mask_v)(0), k.denser), k, t); \
   }
 #define REFRACT_INCIDENCE_IGNORED(formula)                                                \
   REFRACT_INLINE refract_mask_v REFRACT_FN(formula##_with_incidence)(                     \

@@ -86,23 +86,19 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
 }
 // Multiplies a by the power of two that brings its largest component into [1/2, 1) (into [1, 4)
 // for components of 2^126 and more in float, 2^1022 in double; a subnormal largest component is
-// scaled by 2^125, 2^1021 in double). A unit vector's largest component is in [1/sqrt(3), 1): for
-// almost every unit vector the power is 1, and refract_incidence_of skips the scaling (its
-// result is the same bit for bit). Exact, so scale-free formulas give bit-identical
+// scaled by 2^125, 2^1021 in double). A unit vector's largest component is in [1/sqrt(3), 1]: the
+// power is 1, or 1/2 for a component of 1. Exact, so scale-free formulas give bit-identical
 // results, and |a|^2 can neither overflow nor underflow. The power of two is built from the
 // exponent bits (integer operations): ilogb and ldexp on vectors cost more than the formula.
-REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a) {
+REFRACT_INLINE refract_real_v REFRACT_FN(refract_pow2_scale)(refract_vec3_v a) {
   refract_bits_v e = REFRACT_FN(refract_largest_exponent_bits)(a);
   // Biased exponent E of the largest component, clamped to [1, max - 1]; 2^(bias - E) has the
   // biased exponent 2 bias - E, i.e. the bits (2 bias) << mantissa minus E's bits.
   e = clamp(e, (refract_bits_v)REFRACT_REAL_EXPONENT_ONE, (refract_bits_v)REFRACT_REAL_EXPONENT_TOP);
-  refract_real_v s = refract_as_real_v((refract_bits_v)REFRACT_REAL_TWO_BIAS_HALF - e);
-  return REFRACT_FN(refract_scale3)(a, s);
+  return refract_as_real_v((refract_bits_v)REFRACT_REAL_TWO_BIAS_HALF - e);
 }
-// Whether the largest component of a is in [1/2, 1), where refract_rescale_pow2 multiplies by 1.
-REFRACT_INLINE refract_mask_v REFRACT_FN(refract_in_unit_binade)(refract_vec3_v a) {
-  return REFRACT_FN(refract_largest_exponent_bits)(a) ==
-         (refract_bits_v)REFRACT_REAL_EXPONENT_HALF;
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_rescale_pow2)(refract_vec3_v a) {
+  return REFRACT_FN(refract_scale3)(a, REFRACT_FN(refract_pow2_scale)(a));
 }
 // a x b, each component one product and one fma.
 REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3)(refract_vec3_v a, refract_vec3_v b) {
@@ -136,8 +132,9 @@ REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3_accurate)(refract_vec3_v
 //    (Sterbenz), or |t| >= |s|/2 outweighs |e| <= u|s| and the rounding of t.
 //  - Otherwise (double values, or no doubles on the device): the dot product in twice the
 //    working precision (Ogita, Rump and Oishi's Dot2: products split exactly by fma, sums by
-//    TwoSum) on exactly rescaled copies; its sign is exact unless |a·b| < ~2^-45 |a||b| in float
-//    (~2^-103 in double).
+//    TwoSum) on exactly rescaled copies (the largest product brought into [1/2, 1), so that no
+//    product's rounding error underflows); its sign is exact unless |a·b| < ~2^-45 max |a_k b_k|
+//    in float (~2^-103 in double).
 // Under float-fast's licence to reassociate, the compiler may drop the error terms: then the
 // products and one sum in double decide it (exact unless |a·b| < 2^-52 |a||b|).
 // products_bound: at least |a_x b_x| + |a_y b_y| + |a_z b_z| (refract_dot3_positive passes that sum;
@@ -168,6 +165,13 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive_within)(refract_v
   return refract_wide_mask_v(t + e > 0);
 #else
   refract_vec3_v as = REFRACT_FN(refract_rescale_pow2)(a), bs = REFRACT_FN(refract_rescale_pow2)(b);
+  // Products of components far below their vectors' largest (a normal tilted 2^-1020 off an
+  // axis) can lie near the underflow threshold, where their rounding errors are lost: b is scaled
+  // once more, by the power of two that brings the largest product into [1/2, 1) (exact; no
+  // product can overflow, every component of a and b being below 1).
+  bs = REFRACT_FN(refract_scale3)(
+      bs, REFRACT_FN(refract_pow2_scale)(REFRACT_FN(refract_make_vec3)(as.x * bs.x, as.y * bs.y,
+                                                                       as.z * bs.z)));
   refract_real_v p1 = as.x * bs.x, p2 = as.y * bs.y, p3 = as.z * bs.z;
   refract_real_v e1 = fma(as.x, bs.x, -p1), e2 = fma(as.y, bs.y, -p2), e3 = fma(as.z, bs.z, -p3);
   refract_real_v s = p1 + p2;
@@ -186,49 +190,117 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a
 }
 
 // The geometry of incidence for formulas that take I and N of any non-zero finite length (the
-// stable forms): I and N are rescaled by powers of two (exact) and normalised, and
+// stable forms): I and N normalised (near unit by a series, else rescaled by powers of two,
+// exact, and divided by their lengths), and
 //   normal      N_hat
 //   cos1        c1 = cos(theta1) = -I_hat·N_hat
 //   tangential  the tangential part of I_hat, I_hat + c1 N_hat = N x (I x N)/(|I| |N|^2), of
 //               length sin(theta1)
 //   sin2        sin^2(theta1) = |tangential|^2
-// The tangential part comes from an accurate cross product of the inputs as given, never from
-// the cancelling I_hat + c1 N_hat: near normal incidence sin(theta1) keeps its relative accuracy,
-// which c1 (absolute error ~u) cannot give, and which a large index ratio (eta^2 sin^2 theta1)
-// amplifies (docs/numerics.md, "Large ratios").
+// For a ray leaving a denser medium the tangential part comes from an accurate cross product of
+// the inputs as given, not from the cancelling I_hat + c1 N_hat: near normal incidence
+// sin(theta1) keeps its relative accuracy, which c1 (absolute error ~u) cannot give, and which a
+// large index ratio (eta^2 sin^2 theta1) amplifies (docs/numerics.md, "Large ratios"); into a
+// medium at least as dense nothing amplifies it, and the cancelling form is enough
+// (refract_incidence_turned).
 typedef struct {
   refract_vec3_v normal, tangential;
   refract_real_v cos1, sin2;
 } REFRACT_FN(refract_incidence);
 
+// 1/sqrt(s) for s = 1 + d within REFRACT_REAL_NEAR_UNIT of 1 (d = s - 1 is exact there, Sterbenz):
+// the series 1 - d/2 + 3d^2/8, whose truncation 5|d|^3/16 is below 0.04 u in float (|d| <= 2^-9)
+// and 0.003 u in double (|d| <= 2^-20), with one rounding where the square root and the division
+// take two: a unit vector as stored (|I|^2 = 1 within a few u, or a half-precision one decoded)
+// needs neither. Both take the divider, which the textbook forms use once per ray (c2), and the
+// normalisation took it three times more (docs/benchmark.md, "What stability costs").
+REFRACT_INLINE refract_real_v REFRACT_FN(refract_near_unit_inverse_length)(refract_real_v d) {
+  return fma(d, fma(d, REFRACT_R(0.375), REFRACT_R(-0.5)), REFRACT_R(1));
+}
+
+// The geometry of I on N, or on -N where `turn` is set: the batch kernel turns N to I's side for
+// rays leaving medium 2 (negating N negates N_hat and c1 exactly and leaves the tangential part as
+// it is); the sign goes into the two inverse lengths, not onto the vectors. Where `denser` is set
+// (the ray enters a medium at least as dense, eta_i <= eta_t) the tangential part is the
+// cancelling I_hat + c1 N_hat: its absolute error of a few u is carried into T at most eta <= 1
+// times, and such a ray can neither be totally reflected nor have sin(theta1) amplified, so the
+// accurate cross products buy nothing there (docs/numerics.md, "The geometry of incidence").
 REFRACT_INLINE REFRACT_FN(refract_incidence)
-    REFRACT_FN(refract_incidence_of)(refract_vec3_v i, refract_vec3_v n) {
+    REFRACT_FN(refract_incidence_turned)(refract_vec3_v i, refract_vec3_v n, refract_mask_v turn,
+                                         refract_mask_v denser) {
   REFRACT_FN(refract_incidence) g;
-  // Rescaled only where a lane needs it: a unit vector's power of two is 1 (refract_rescale_pow2),
-  // so the lane set of unit rays skips the integer work and the products, with the same bits.
-  refract_vec3_v is = i, ns = n;
   // |I|^2 and |N|^2 of the inputs as given are also the batch kernel's bound for the side test
   // (trace_rays.cl): one copy.
   refract_real_v square_i = REFRACT_FN(refract_dot3_fused)(i, i);
   refract_real_v square_n = REFRACT_FN(refract_dot3_fused)(n, n);
-  if (!refract_all_v(REFRACT_FN(refract_in_unit_binade)(i) & REFRACT_FN(refract_in_unit_binade)(n))) {
-    is = REFRACT_FN(refract_rescale_pow2)(i);
-    ns = REFRACT_FN(refract_rescale_pow2)(n);
-    square_i = REFRACT_FN(refract_dot3_fused)(is, is);
-    square_n = REFRACT_FN(refract_dot3_fused)(ns, ns);
+  refract_vec3_v is = i, ns = n;
+  refract_real_v inverse_i, inverse_n, inverse_in, dot_in;
+  // Where every lane's |I|^2 and |N|^2 are within REFRACT_REAL_NEAR_UNIT of 1: the series, on I
+  // and N as given (no square can overflow or underflow there).
+  refract_mask_v unit_as_given = (fabs(square_i - REFRACT_R(1)) <= REFRACT_REAL_NEAR_UNIT) &
+                                 (fabs(square_n - REFRACT_R(1)) <= REFRACT_REAL_NEAR_UNIT);
+  if (refract_all_v(unit_as_given)) {
+    inverse_n = REFRACT_FN(refract_near_unit_inverse_length)(square_n - REFRACT_R(1));
+    inverse_i = REFRACT_FN(refract_near_unit_inverse_length)(square_i - REFRACT_R(1));
+    inverse_in = inverse_i * inverse_n;
+    // I·N of the values given: the side test's rounded dot product (one copy).
+    dot_in = REFRACT_FN(refract_dot3)(i, n);
+  } else {
+    // Otherwise the lanes near unit as given keep I and N as they are (the same bits as above,
+    // whatever the neighbouring lanes: a power of two of 1/2 could round a subnormal component),
+    // and the others are rescaled by powers of two (exact for their largest components, so that
+    // the scale-free formulas give the same bits for 2^k I), their largest component in
+    // [1/2, 1): a multiple of a unit vector has |v|^2 = 1 then (power 1), or 1/4 (power 1/2, for
+    // a component of 1), and those lanes take the series again, of 4 |v|^2 where |v|^2 < 1/2,
+    // twice over. The others divide by the lengths.
+    is = REFRACT_FN(refract_select3)(REFRACT_FN(refract_rescale_pow2)(i), i, unit_as_given);
+    ns = REFRACT_FN(refract_select3)(REFRACT_FN(refract_rescale_pow2)(n), n, unit_as_given);
+    refract_real_v square_is = REFRACT_FN(refract_dot3_fused)(is, is);
+    refract_real_v square_ns = REFRACT_FN(refract_dot3_fused)(ns, ns);
+    refract_mask_v quarter_i = square_is < REFRACT_R(0.5), quarter_n = square_ns < REFRACT_R(0.5);
+    refract_real_v excess_i = (quarter_i ? REFRACT_R(4) * square_is : square_is) - REFRACT_R(1);
+    refract_real_v excess_n = (quarter_n ? REFRACT_R(4) * square_ns : square_ns) - REFRACT_R(1);
+    refract_real_v series_i = REFRACT_FN(refract_near_unit_inverse_length)(excess_i) *
+                              (quarter_i ? REFRACT_R(2) : REFRACT_R(1));
+    refract_real_v series_n = REFRACT_FN(refract_near_unit_inverse_length)(excess_n) *
+                              (quarter_n ? REFRACT_R(2) : REFRACT_R(1));
+    refract_mask_v near_unit = (fabs(excess_i) <= REFRACT_REAL_NEAR_UNIT) &
+                               (fabs(excess_n) <= REFRACT_REAL_NEAR_UNIT);
+    refract_real_v length_i = REFRACT_SQRT(square_is);
+    refract_real_v length_n = REFRACT_SQRT(square_ns);
+    // One division for both inverse lengths: 1/(|I||N|), then 1/|N| = |I|/(|I||N|).
+    refract_real_v divided_in = REFRACT_DIV(REFRACT_R(1), length_i * length_n);
+    inverse_i = near_unit ? series_i : divided_in * length_n;
+    inverse_n = near_unit ? series_n : divided_in * length_i;
+    inverse_in = near_unit ? series_i * series_n : divided_in;
+    dot_in = REFRACT_FN(refract_dot3)(is, ns);
   }
-  refract_real_v length_i = REFRACT_SQRT(square_i);
-  refract_real_v length_n = REFRACT_SQRT(square_n);
-  // One division for both inverse lengths: 1/(|I||N|), then 1/|N| = |I|/(|I||N|).
-  refract_real_v inverse_in = REFRACT_DIV(REFRACT_R(1), length_i * length_n);
-  refract_real_v inverse_n = inverse_in * length_i;
-  g.normal = REFRACT_FN(refract_scale3)(ns, inverse_n);
-  g.cos1 = -REFRACT_FN(refract_dot3)(is, ns) * inverse_in;
-  refract_vec3_v i_cross_n = REFRACT_FN(refract_cross3_accurate)(is, ns);
-  g.tangential = REFRACT_FN(refract_scale3)(REFRACT_FN(refract_cross3)(ns, i_cross_n),
-                                            inverse_in * inverse_n);
+  g.normal = REFRACT_FN(refract_scale3)(ns, turn ? -inverse_n : inverse_n);
+  g.cos1 = dot_in * (turn ? inverse_in : -inverse_in);
+  // I_hat + c1 N_hat for the lanes that may take it, the cross products for the others; each
+  // only where a lane of the set needs it.
+  refract_vec3_v cancelling;
+  if (refract_any_v(denser))
+    cancelling =
+        REFRACT_FN(refract_fma3)(g.normal, g.cos1, REFRACT_FN(refract_scale3)(is, inverse_i));
+  if (refract_all_v(denser)) {
+    g.tangential = cancelling;
+  } else {
+    refract_vec3_v i_cross_n = REFRACT_FN(refract_cross3_accurate)(is, ns);
+    g.tangential = REFRACT_FN(refract_scale3)(REFRACT_FN(refract_cross3)(ns, i_cross_n),
+                                              inverse_in * inverse_n);
+    if (refract_any_v(denser))
+      g.tangential = REFRACT_FN(refract_select3)(g.tangential, cancelling, denser);
+  }
   g.sin2 = REFRACT_FN(refract_dot3)(g.tangential, g.tangential);
   return g;
+}
+
+// The same of N as given, the tangential part from the cross products (R and the Fresnel cosine
+// of the effects, which do not know the indices).
+REFRACT_INLINE REFRACT_FN(refract_incidence)
+    REFRACT_FN(refract_incidence_of)(refract_vec3_v i, refract_vec3_v n) {
+  return REFRACT_FN(refract_incidence_turned)(i, n, (refract_mask_v)(0), (refract_mask_v)(0));
 }
 // What a stable form returns for equal indices: I itself where it is unit within rounding
 // (|I|^2 within 4 epsilon of the storage type of 1), so that a ray crossing between equal indices passes bit for bit;

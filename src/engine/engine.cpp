@@ -82,6 +82,13 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   c.rays_per_item = options.rays_per_item != 0
                         ? options.rays_per_item
                         : automatic_rays_per_item(impl_->info, layout, options.precision);
+  if (options.prefetch_rays < -1 || options.prefetch_rays > max_prefetch_rays)
+    throw ArgumentError("TraceOptions::prefetch_rays is " + std::to_string(options.prefetch_rays) +
+                        "; it must be -1 (automatic) or in [0, " +
+                        std::to_string(max_prefetch_rays) + "]");
+  c.prefetch_rays = options.prefetch_rays >= 0
+                        ? options.prefetch_rays
+                        : automatic_prefetch_rays(impl_->info, c.rays_per_item, c.precision);
   return c;
 }
 

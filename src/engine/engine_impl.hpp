@@ -130,6 +130,10 @@ inline std::size_t bytes_per_ray(Layout layout, Precision precision, const PerIn
 bool valid_rays_per_item(int n);
 /// Rays per work-item when TraceOptions::rays_per_item is 0 (kernel_config.cpp).
 int automatic_rays_per_item(const DeviceInfo& device, Layout layout, Precision precision);
+/// The largest KernelConfig::prefetch_rays, and its value when TraceOptions::prefetch_rays is -1
+/// (kernel_config.cpp).
+inline constexpr int max_prefetch_rays = 4096;
+int automatic_prefetch_rays(const DeviceInfo& device, int rays_per_item, Precision precision);
 
 /// Gives the kernel back to the cache when the launch is done (or failed).
 class KernelLease {

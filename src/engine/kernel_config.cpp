@@ -32,6 +32,9 @@ void KernelConfig::check() const {
   if (!valid_rays_per_item(rays_per_item))
     throw ArgumentError("KernelConfig::rays_per_item is " + std::to_string(rays_per_item) +
                         "; it must be 1, 4, 8 or 16");
+  if (prefetch_rays < 0 || prefetch_rays > max_prefetch_rays)
+    throw ArgumentError("KernelConfig::prefetch_rays is " + std::to_string(prefetch_rays) +
+                        "; it must be in [0, " + std::to_string(max_prefetch_rays) + "]");
   if (!outputs.any()) throw ArgumentError("KernelConfig::outputs selects no output");
   if ((layout == Layout::half || layout == Layout::oct32) && stores_double(precision))
     throw ArgumentError("KernelConfig: the " + std::string(to_string(layout)) +
@@ -64,6 +67,7 @@ std::uint64_t KernelConfig::key() const {
   put(static_cast<std::uint64_t>(precision), 3);
   put(static_cast<std::uint64_t>(layout), 3);
   put(static_cast<std::uint64_t>(rays_per_item), 5);
+  put(static_cast<std::uint64_t>(prefetch_rays), 13);  // 0 .. 4096
   put(outputs.mask(), output_count);
   put(tir_handling ? 1 : 0, 1);
   put(static_cast<std::uint64_t>(tir_policy), 2);
@@ -94,6 +98,7 @@ std::string KernelConfig::build_options() const {
   // Whitted's method and every stable form take I and N of any non-zero length.
   o += flag("ANY_LENGTH", method == Method::whitted || form == Form::stable);
   o += number("RAYS_PER_ITEM", rays_per_item);
+  o += number("PREFETCH_RAYS", prefetch_rays);
   o += define("OUTPUT_MASK", std::to_string(outputs.mask()));
   o += flag("NO_TIR", !tir_handling);
   o += number("TIR_POLICY", tir_policy);
@@ -138,6 +143,19 @@ std::string KernelConfig::build_options() const {
 int automatic_rays_per_item(const DeviceInfo& device, Layout layout, Precision precision) {
   if (!device.is_cpu) return 4;
   return layout == Layout::xyzw || precision == Precision::float64 ? 8 : 16;
+}
+
+/// Prefetch distance when TraceOptions::prefetch_rays is -1: on CPUs 64 rays (4 work-items of 16
+/// rays, one line of each plane of planar float per work-item) for 16 rays per work-item and for
+/// the double tier at 8 (its automatic width), none elsewhere. Measured side by side against none
+/// and 96 at 2^16, 2^20 and 2^24 rays, planar and packed, float and double, 8 and 16 rays per
+/// work-item (docs/benchmark.md, "Software prefetch"): at 2^24 0.77-0.88 of the time without for
+/// float r16 and double r8, neutral for double r16, but 1.05-1.2 for float planar r8. Oclgrind (a
+/// CPU device to OpenCL) interprets the kernels: nothing to prefetch for. Other devices: none
+/// (not measured; a GPU hides memory latency with many more work-items in flight).
+int automatic_prefetch_rays(const DeviceInfo& device, int rays_per_item, Precision precision) {
+  if (!device.is_cpu || device.platform_name.find("Oclgrind") != std::string::npos) return 0;
+  return rays_per_item == 16 || (rays_per_item == 8 && stores_double(precision)) ? 64 : 0;
 }
 
 }  // namespace refract

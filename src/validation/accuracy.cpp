@@ -20,18 +20,18 @@ std::vector<Variant> all_variants() {
 
 double conditioned_bound(const Variant& v) {
   // The worst measured over every hard-case family, 3 seeds x 1024 rays per batch (PoCL on the
-  // CPU, docs/accuracy.md, "The bound per tier"), with a margin of about 10 %: float-fast 5.6,
-  // float and float-correct 7.7, mixed 0.77, double 7.5.
+  // CPU, docs/accuracy.md, "The bound per tier"), with a margin of about 10 %: float-fast, float
+  // and float-correct 6.50 (the same rays: near-unit inputs take neither a square root nor a
+  // division there), mixed 0.77, double 6.20.
   switch (v.precision) {
     case Precision::float_fast:
-      return 6;
     case Precision::float32:
     case Precision::float_correct:
-      return 8.5;
+      return 7.2;
     case Precision::mixed:
-      return 1;
+      return 0.85;
     case Precision::float64:
-      return 8.5;
+      return 6.8;
   }
   return 0;
 }

@@ -46,6 +46,9 @@ TEST(ProgramCache, HandBuiltConfigurationsAreCheckedBeforeBuilding) {
   c = KernelConfig{};
   c.per_ray_interface = true;
   expect_argument_error([&] { engine.program(c); }, "per_ray_interface");
+  c = KernelConfig{};
+  c.prefetch_rays = 5000;
+  expect_argument_error([&] { engine.program(c); }, "prefetch_rays is 5000");
   EXPECT_EQ(engine.build_stats().programs_built, built_before) << "a refused config was built";
 }
 
@@ -77,6 +80,11 @@ TEST(ProgramCache, KeysTellEveryFieldApart) {
   for (int r : {1, 4, 8, 16}) {
     KernelConfig c = base;
     c.rays_per_item = r;
+    variants.push_back(c);
+  }
+  for (int ahead : {64, 4096}) {
+    KernelConfig c = base;
+    c.prefetch_rays = ahead;
     variants.push_back(c);
   }
   for (int bit = 0; bit < 8; ++bit) {

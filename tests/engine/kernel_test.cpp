@@ -286,11 +286,13 @@ TEST(Kernels, WhittedScaleFree) {
 }
 
 // A ray's result does not depend on the rays beside it. The lane-set shortcuts of the 16-lane
-// kernel (no rescaling where every lane's I and N have their largest component in [1/2, 1), the
+// kernel (the series for 1/|v| and no rescaling where every lane's I and N are near unit, the
 // side test's rounded filter) must give the bits of the paths they skip: 32 unit rays traced 16
 // to a work-item; then with ray 5 changed so that its lane set takes each slow path (a long I and
-// a short N: rescaled; a largest component of exactly 1: rescaled by 1/2; a near-grazing ray: the
-// exact side); then each ray alone (the one-ray tail). The equal-index select is not a neighbour's
+// a short N: rescaled, divided by their lengths, the other lanes' series after the rescaling; a
+// largest component of exactly 1: rescaled by 1/2, the series of 4|v|^2; a near-grazing ray: the
+// exact side); then each ray alone (the one-ray tail). Ray 7 has a subnormal component beside
+// one of 1, which a rescaling by 1/2 would round. The equal-index select is not a neighbour's
 // doing here: with shared indices every lane has the same two.
 TEST(Kernels, StableResultsDoNotDependOnTheLaneSet) {
   Engine& engine = shared_engine();
@@ -298,7 +300,14 @@ TEST(Kernels, StableResultsDoNotDependOnTheLaneSet) {
   for (Precision p : {Precision::float32, Precision::mixed, Precision::float64})
     for (Method m : {Method::heckbert, Method::whitted, Method::other}) {
       SCOPED_TRACE(std::string(to_string(m)) + " " + std::string(to_string(p)));
-      const Rays base = random_rays(32, seed, p, true);
+      Rays base = random_rays(32, seed, p, true);
+      // Ray 7 near unit with a component of 1 and a subnormal one (three times the smallest):
+      // rescaled by 1/2 that component would round, so its lane keeps it as given on every path.
+      const double tiny = stores_double(p) ? 0x1.8p-1073 : 0x1.8p-148;
+      for (int c = 0; c < 3; ++c) {
+        base.incident[3 * 7 + c] = c == 0 ? tiny : c == 1 ? 0.0 : -1.0;
+        base.normal[3 * 7 + c] = c == 2 ? 1.0 : 0.0;
+      }
       RunSpec spec;
       spec.options = {m, Form::stable, p, 16};
       const Results ref = run(engine, base, 1.0, 1.5, spec);
@@ -332,6 +341,42 @@ TEST(Kernels, StableResultsDoNotDependOnTheLaneSet) {
         EXPECT_EQ(alone.t(0), ref.t(k)) << "ray " << k << " alone";
         EXPECT_EQ(alone.r(0), ref.r(k)) << "ray " << k << " alone";
         EXPECT_EQ(alone.status[0], ref.status[k]) << "ray " << k << " alone";
+      }
+    }
+}
+
+// The prefetch is a hint: every distance gives the same bits, in every layout and lane width, in
+// a batch whose last work-items would prefetch past the rays (they skip it). The library's choice
+// on a CPU is 64 rays for 16 rays per work-item and for double at 8, none for float at 8.
+TEST(Kernels, PrefetchChangesNoResult) {
+  Engine& engine = shared_engine();
+  if (engine.device().is_cpu &&
+      engine.device().platform_name.find("Oclgrind") == std::string::npos) {
+    EXPECT_EQ(engine.config_for(TraceOptions{}, Layout::planar, Outputs{}).prefetch_rays, 64);
+    TraceOptions float8, double8;
+    float8.rays_per_item = 8;
+    double8.precision = Precision::float64;
+    EXPECT_EQ(engine.config_for(float8, Layout::planar, Outputs{}).prefetch_rays, 0);
+    EXPECT_EQ(engine.config_for(double8, Layout::planar, Outputs{}).rays_per_item, 8);
+    EXPECT_EQ(engine.config_for(double8, Layout::planar, Outputs{}).prefetch_rays, 64);
+  }
+  const Rays rays = random_rays(1001, test_seed(14), Precision::float32, true);
+  // (half and oct32: CompactLayouts.HalfAndOct32AgreeWithTheReference)
+  for (Layout layout : {Layout::packed, Layout::xyzw, Layout::planar})
+    for (int lanes : {4, 8, 16}) {
+      SCOPED_TRACE(std::string(to_string(layout)) + " r" + std::to_string(lanes));
+      RunSpec spec;
+      spec.path = Path::device_buffers;
+      spec.layout = layout;
+      spec.options = {Method::heckbert, Form::stable, Precision::float32, lanes};
+      spec.options.prefetch_rays = 0;
+      const Results none = run(engine, rays, 1.0, 1.5, spec);
+      for (int ahead : {16, 64, 4096}) {
+        spec.options.prefetch_rays = ahead;
+        const Results r = run(engine, rays, 1.0, 1.5, spec);
+        EXPECT_EQ(r.transmitted, none.transmitted) << "prefetch " << ahead;
+        EXPECT_EQ(r.reflected, none.reflected) << "prefetch " << ahead;
+        EXPECT_EQ(r.status, none.status) << "prefetch " << ahead;
       }
     }
 }
@@ -472,6 +517,15 @@ TEST(Errors, ArgumentsAreCheckedBeforeAnythingRuns) {
   TraceOptions bad_shape;
   bad_shape.rays_per_item = 3;
   expect_msg([&] { engine.trace(i, n, 1.0, 1.5, {t, r, s}, bad_shape); }, "rays_per_item");
+  for (int bad : {-2, 4097}) {
+    TraceOptions bad_prefetch;
+    bad_prefetch.prefetch_rays = bad;
+    expect_msg(
+        [&] {
+          engine.trace(i, n, 1.0, 1.5, {t, r, s}, bad_prefetch);
+        },
+        "prefetch_rays is " + std::to_string(bad));
+  }
   // Nothing ran: the outputs are untouched.
   EXPECT_EQ(t, std::vector<float>(6));
 }
@@ -615,6 +669,30 @@ TEST(CompactLayouts, HalfAndOct32AgreeWithTheReference) {
         engine.queue().enqueueReadBuffer(bt, CL_TRUE, 0, vec_bytes, t.data());
         engine.queue().enqueueReadBuffer(br, CL_TRUE, 0, vec_bytes, r.data());
         engine.queue().enqueueReadBuffer(bs, CL_TRUE, 0, n, status.data());
+        // No prefetch, or one reaching past every ray: the same bytes (the library's choice
+        // above; Kernels.PrefetchChangesNoResult for the other layouts).
+        for (int ahead : {0, 4096}) {
+          DeviceBatch again = b;
+          std::vector<std::uint8_t> status_poison(n, kPoisonStatus);
+          again.transmitted.buffer =
+              cl::Buffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, vec_bytes, poison.data());
+          again.reflected.buffer =
+              cl::Buffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, vec_bytes, poison.data());
+          again.status.buffer =
+              cl::Buffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, n, status_poison.data());
+          TraceOptions prefetched = o;
+          prefetched.prefetch_rays = ahead;
+          engine.enqueue_trace(again, 1.0, 1.5, prefetched).wait();
+          std::vector<std::uint8_t> t2(vec_bytes), r2(vec_bytes), s2(n);
+          engine.queue().enqueueReadBuffer(again.transmitted.buffer, CL_TRUE, 0, vec_bytes,
+                                           t2.data());
+          engine.queue().enqueueReadBuffer(again.reflected.buffer, CL_TRUE, 0, vec_bytes,
+                                           r2.data());
+          engine.queue().enqueueReadBuffer(again.status.buffer, CL_TRUE, 0, n, s2.data());
+          EXPECT_EQ(t2, t) << "prefetch " << ahead;
+          EXPECT_EQ(r2, r) << "prefetch " << ahead;
+          EXPECT_EQ(s2, status) << "prefetch " << ahead;
+        }
         auto decode = [&](const std::vector<std::uint8_t>& bytes, std::size_t k) -> Vec3<double> {
           if (layout == Layout::half) {
             std::uint16_t h[3];

@@ -84,4 +84,30 @@ TEST(Orientation, KernelsEnterAtSignedZeroInEveryMethodTierAndWidth) {
   }
 }
 
+// A normal tilted 2^-1020 off an axis: I·N is the sum of two products of about 2^-1022 whose
+// exact sum is +2^-1074 (the ray leaves medium 2), and the exact side needs their rounding errors,
+// which rescaling N by its largest component alone pushed below the underflow threshold: the ray
+// was taken as entering and reported totally reflected (one ray of the `grazing` family, double,
+// seed 3 x 1024 rays). Leaving air into glass it refracts, in every method and width.
+TEST(Orientation, ProductsNearTheUnderflowThresholdKeepTheirSign) {
+  static Engine engine;
+  if (!engine.device().fp64) GTEST_SKIP() << "no cl_khr_fp64";
+  test::Rays rays;
+  for (int k = 0; k < 17; ++k)
+    rays.push({0x1.c9f25c5bfedd8p-2, -0x1.c9f25c5bfedd9p-1, 0}, {-0x1p-1020, -0x1p-1021, -1});
+  for (Method m : {Method::heckbert, Method::whitted, Method::other})
+    for (Form f : {Form::stable, Form::textbook}) {
+      if (m == Method::whitted && f == Form::textbook) continue;  // no answer at grazing
+      for (int lanes : {1, 8, 16}) {
+        test::RunSpec spec;
+        spec.options = {m, f, Precision::float64};
+        spec.options.rays_per_item = lanes;
+        const test::Results r = test::run(engine, rays, 1.5, 1.0, spec);
+        for (std::size_t k = 0; k < rays.size(); ++k)
+          EXPECT_EQ(r.status[k], 0)
+              << to_string(m) << " " << to_string(f) << " x" << lanes << ", ray " << k;
+      }
+    }
+}
+
 }  // namespace

@@ -703,9 +703,10 @@ TEST(Polarisation, ZeroThicknessFilmEqualsTheBareInterface) {
     else
       compare(trace<float>(coated, s.rays), trace<float>(plain, s.rays));
     RecordProperty(std::string("max_difference_") + std::string(to_string(p)), scientific(worst));
-    // Measured: float 1.43e-5, double 1.2e-14: the bare interface's own rounding near the
-    // critical angle (PolarisationTiers), not a difference of the physics.
-    EXPECT_LE(worst, p == Precision::float64 ? 2e-14 : 2e-5) << to_string(p);
+    // Measured: float 1.43e-5, double 3.2e-14 (1.2e-14 before near-unit I and N were normalised
+    // by a series): the bare interface's own rounding near the critical angle
+    // (PolarisationTiers), not a difference of the physics.
+    EXPECT_LE(worst, p == Precision::float64 ? 3.5e-14 : 2e-5) << to_string(p);
   }
 }
 

@@ -68,8 +68,10 @@ struct Rays {
   std::vector<double> incident, normal;  // packed xyz
   std::size_t size() const { return incident.size() / 3; }
   void push(Vec3<double> i, Vec3<double> n) {
-    incident.insert(incident.end(), {i.x, i.y, i.z});
-    normal.insert(normal.end(), {n.x, n.y, n.z});
+    // One element at a time: GCC 12 warns (-Wstringop-overflow, a false positive) about
+    // insert() of an initializer list into a vector that was empty.
+    for (double v : {i.x, i.y, i.z}) incident.push_back(v);
+    for (double v : {n.x, n.y, n.z}) normal.push_back(v);
   }
   Vec3<double> i(std::size_t k) const {
     return {incident[3 * k], incident[3 * k + 1], incident[3 * k + 2]};

@@ -1,16 +1,20 @@
 #!/usr/bin/env bash
-# What issue #12's stable forms cost in time, at three points, in alternation with the same
+# What issue #12's stable forms cost in time, at five points, in alternation with the same
 # refract-bench binary:
 #   before  the kernels of d94ebc5 (before issue #12), through REFRACT_KERNEL_DIR
 #   first   issue #12's stable forms as they first landed (fbdbbf8), through REFRACT_KERNEL_DIR
-#   inlined the kernels of a6470aa (every kernel function inlined, the exact side of I·N only
-#           where the rounded dot product cannot tell, the equal-index select only where a lane
-#           has equal indices), through REFRACT_KERNEL_DIR
-#   after   today's kernels, embedded (lane reductions as one mask test, the geometry once per
-#           ray and no rescaling of unit vectors, Heckbert's choice of form without sin^2)
-# The old folders are today's kernels folder with the files those commits had in their own
-# versions (the host includes files added since, e.g. the surface effects', which the benchmark's
-# kernels do not use). d94ebc5's kernels read REFRACT_METHOD_WHITTED where the host now passes
+#   earlier the kernels of 6835446 (lane reductions as one mask test, the geometry once per ray,
+#           Heckbert's choice of form without sin^2), through REFRACT_KERNEL_DIR
+#   noprefetch  today's kernels, embedded, with --prefetch-rays 0
+#   after   today's kernels, embedded, with the library's prefetch (near-unit inputs normalised
+#           by a series, no square root or division; I and N prefetched 64 rays ahead)
+#   leaving today's kernels with eta1 = 1.5, eta2 = 1 (every ray from glass into air, eta = 1.5:
+#           the stable forms take the accurate cross products there, and most rays are totally
+#           reflected)
+# The old folders are 6835446's kernels folder (the last without the prefetch, which today's host
+# asks for and older kernels ignore) with the files those commits had in their own versions (the
+# host includes files added since, e.g. the surface effects', which the benchmark's kernels do
+# not use). d94ebc5's kernels read REFRACT_METHOD_WHITTED where the host now passes
 # REFRACT_ANY_LENGTH: its folder defines one from the other (0 for Heckbert's and the third
 # formula, 1 for Whitted's), as the old host did. In cache (2^16) and DRAM-bound (2^24), every
 # method, both forms, float, planar, 16 rays per work-item. Run from the repository root after
@@ -30,18 +34,18 @@ first_changed=("${changed[@]}" kernels/types/lanes.h kernels/types/refract_types
                kernels/layouts/vector_io.cl kernels/layouts/xyzw.cl)
 for w in 0 1; do
   mkdir -p "$old/w$w"
-  git archive HEAD kernels include | tar -x -C "$old/w$w"
+  git archive 6835446 kernels include | tar -x -C "$old/w$w"
   git archive d94ebc5 "${changed[@]}" | tar -x -C "$old/w$w"
   sed -i "1i #define REFRACT_METHOD_WHITTED $w" "$old/w$w/kernels/trace_rays.cl"
 done
-mkdir -p "$old/inlined"
-git archive a6470aa kernels include | tar -x -C "$old/inlined"
+mkdir -p "$old/earlier"
+git archive 6835446 kernels include | tar -x -C "$old/earlier"
 mkdir -p "$old/first"
-git archive HEAD kernels include | tar -x -C "$old/first"
+git archive 6835446 kernels include | tar -x -C "$old/first"
 git archive fbdbbf8 "${first_changed[@]}" | tar -x -C "$old/first"
 sed -i "1i #define REFRACT_INLINE inline" "$old/first/kernels/types/refract_types.h"
 dir=docs/results/stability
-rm -f "$dir"/{before,first,inlined,after}-*.{json,txt}  # the runs; peers.txt is kept
+rm -f "$dir"/{before,first,inlined,earlier,noprefetch,after,leaving}-*.{json,txt}
 common=(--sizes 16,24 --forms textbook,stable --precisions float --layouts planar --rays-per-item 16
         --no-build --no-launch --no-accuracy --no-end-to-end --no-peers --no-roofline --repeats 15)
 for r in 1 2 3; do
@@ -51,9 +55,13 @@ for r in 1 2 3; do
     --json "$dir/before-w-$r.json" >"$dir/before-w-$r.txt"
   REFRACT_KERNEL_DIR="$old/first/kernels" build/bench/refract-bench "${common[@]}" \
     --methods heckbert,whitted,other --json "$dir/first-$r.json" >"$dir/first-$r.txt"
-  REFRACT_KERNEL_DIR="$old/inlined/kernels" build/bench/refract-bench "${common[@]}" \
-    --methods heckbert,whitted,other --json "$dir/inlined-$r.json" >"$dir/inlined-$r.txt"
+  REFRACT_KERNEL_DIR="$old/earlier/kernels" build/bench/refract-bench "${common[@]}" \
+    --methods heckbert,whitted,other --json "$dir/earlier-$r.json" >"$dir/earlier-$r.txt"
+  build/bench/refract-bench "${common[@]}" --methods heckbert,whitted,other --prefetch-rays 0 \
+    --json "$dir/noprefetch-$r.json" >"$dir/noprefetch-$r.txt"
   build/bench/refract-bench "${common[@]}" --methods heckbert,whitted,other \
     --json "$dir/after-$r.json" >"$dir/after-$r.txt"
+  build/bench/refract-bench "${common[@]}" --methods heckbert,whitted,other --eta1 1.5 --eta2 1 \
+    --json "$dir/leaving-$r.json" >"$dir/leaving-$r.txt"
 done
 /usr/bin/python3 "$dir/summarise.py" "$dir" >"$dir/summary.md"
