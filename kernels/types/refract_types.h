@@ -44,11 +44,10 @@ typedef ulong16 refract_bits16;
 #define REFRACT_REAL_MIN DBL_MIN
 // How far |v|^2 may be from 1 for refract_near_unit_inverse_length (vec3.cl).
 #define REFRACT_REAL_NEAR_UNIT 0x1p-20
-// For refract_rescale_pow2: the exponent bits of 2^-1022 (ONE) and of 2^1021 (TOP, the clamp),
-// the bits of 2^1023 (TWO_BIAS: twice the bias) and of 2^1022 (TWO_BIAS_HALF).
+// For refract_pow2_scale: the exponent bits of 2^-1022 (ONE) and of 2^1021 (TOP, the clamp), and
+// the bits of 2^1022 (TWO_BIAS_HALF: twice the bias, less one).
 #define REFRACT_REAL_EXPONENT_ONE 0x0010000000000000ul
 #define REFRACT_REAL_EXPONENT_TOP 0x7fc0000000000000ul
-#define REFRACT_REAL_TWO_BIAS 0x7fe0000000000000ul
 #define REFRACT_REAL_TWO_BIAS_HALF 0x7fd0000000000000ul
 #define refract_as_real1(x) as_double(x)
 #define refract_as_real4(x) as_double4(x)
@@ -88,10 +87,9 @@ typedef uint16 refract_bits16;
 #define REFRACT_REAL_EPSILON FLT_EPSILON
 #define REFRACT_REAL_MIN FLT_MIN
 #define REFRACT_REAL_NEAR_UNIT 0x1p-9f
-// As for double: 2^-126 (ONE), 2^125 (TOP), 2^127 (TWO_BIAS), 2^126 (TWO_BIAS_HALF).
+// As for double: 2^-126 (ONE), 2^125 (TOP), 2^126 (TWO_BIAS_HALF).
 #define REFRACT_REAL_EXPONENT_ONE 0x00800000u
 #define REFRACT_REAL_EXPONENT_TOP 0x7e000000u
-#define REFRACT_REAL_TWO_BIAS 0x7f000000u
 #define REFRACT_REAL_TWO_BIAS_HALF 0x7e800000u
 #define refract_as_real1(x) as_float(x)
 #define refract_as_real4(x) as_float4(x)

@@ -92,8 +92,9 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_invalid3)(refract_vec3_v a) {
 // exponent bits (integer operations): ilogb and ldexp on vectors cost more than the formula.
 REFRACT_INLINE refract_real_v REFRACT_FN(refract_pow2_scale)(refract_vec3_v a) {
   refract_bits_v e = REFRACT_FN(refract_largest_exponent_bits)(a);
-  // Biased exponent E of the largest component, clamped to [1, max - 1]; 2^(bias - E) has the
-  // biased exponent 2 bias - E, i.e. the bits (2 bias) << mantissa minus E's bits.
+  // Biased exponent E of the largest component, clamped to [1, max - 1]; 2^(bias - 1 - E), which
+  // brings it into [1/2, 1), has the biased exponent 2 bias - 1 - E, i.e. the bits of
+  // (2 bias - 1) << mantissa (TWO_BIAS_HALF) minus E's bits.
   e = clamp(e, (refract_bits_v)REFRACT_REAL_EXPONENT_ONE, (refract_bits_v)REFRACT_REAL_EXPONENT_TOP);
   return refract_as_real_v((refract_bits_v)REFRACT_REAL_TWO_BIAS_HALF - e);
 }

@@ -352,7 +352,11 @@ TEST(Kernels, PrefetchChangesNoResult) {
   Engine& engine = shared_engine();
   if (engine.device().is_cpu &&
       engine.device().platform_name.find("Oclgrind") == std::string::npos) {
-    EXPECT_EQ(engine.config_for(TraceOptions{}, Layout::planar, Outputs{}).prefetch_rays, 64);
+    const KernelConfig automatic = engine.config_for(TraceOptions{}, Layout::planar, Outputs{});
+    EXPECT_EQ(automatic.prefetch_rays, 64);
+    // and the kernel is built with it
+    EXPECT_NE(automatic.build_options().find("-DREFRACT_PREFETCH_RAYS=64"), std::string::npos)
+        << automatic.build_options();
     TraceOptions float8, double8;
     float8.rays_per_item = 8;
     double8.precision = Precision::float64;
