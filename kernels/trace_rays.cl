@@ -43,13 +43,15 @@ REFRACT_INLINE REFRACT_FN(ray_result)
   // A ray leaving medium 2 sees the surface from the other side (the one rule, orientation.h),
   // decided from the exact sign of I·N for the values given, not from a rounded dot product
   // (vec3.cl, refract_dot3_positive). Where the geometry is normalised, its |I|^2 and |N|^2 bound
-  // the rounded dot product's error (|I_x N_x| + ... <= |I||N| <= (|I|^2 + |N|^2)/2): the same
-  // decision, with the products' magnitudes left out.
+  // the rounded dot product's error (|I_x N_x| + ... <= |I||N| <= (|I|^2 + |N|^2)/2; the bound
+  // passed is twice that, so the exact sign is taken within 8 epsilon |I||N| of grazing where the
+  // products' own bound would take it within 4): the same decision, without the products'
+  // magnitudes.
   refract_mask_v leaving =
       REFRACT_ANY_LENGTH ? REFRACT_FN(refract_dot3_positive_within)(
                                i, n,
-                               REFRACT_R(0.5) * (REFRACT_FN(refract_dot3_fused)(i, i) +
-                                                 REFRACT_FN(refract_dot3_fused)(n, n)))
+                               REFRACT_FN(refract_dot3_fused)(i, i) +
+                                   REFRACT_FN(refract_dot3_fused)(n, n))
                          : REFRACT_FN(refract_dot3_positive)(i, n);
   refract_vec3_v n_oriented = REFRACT_FN(refract_select3)(n, REFRACT_FN(refract_neg3)(n), leaving);
   refract_real_v eta_i = leaving ? eta2 : eta1;
@@ -68,9 +70,9 @@ REFRACT_INLINE REFRACT_FN(ray_result)
     // Of N as given, turned to I's side (refract_incidence_turned): the squares of I and N and
     // their dot product are then those the side test computes (one copy). Rays into a medium at
     // least as dense (eta_i <= eta_t, as the formulas' `denser` term) take the cancelling
-    // tangential part.
-    g = REFRACT_FN(refract_incidence_turned)(i, n, leaving,
-                                             leaving ? eta2 <= eta1 : eta1 <= eta2);
+    // tangential part: the comparison itself is the mask, which the lane set's reductions test
+    // as one mask test (the terms' mask, blended by side, took a shuffle tree each).
+    g = REFRACT_FN(refract_incidence_turned)(i, n, leaving, eta_i <= eta_t);
     total_internal_reflection =
         REFRACT_METHOD(_with_incidence)(i, n_oriented, g, terms, &refracted);
   } else {

@@ -53,11 +53,13 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3
 // Stable form. I and N of any non-zero finite length (docs/numerics.md, "Heckbert", "Large
 // ratios"); the geometry (N_hat, c1, the tangential part of I_hat and sin^2 theta1, accurate
 // relative to themselves where eta > 1) from refract_incidence_turned (vec3.cl).
-//  - cos^2(theta_t) from the better of two forms, per ray: 1 - eta^2 sin^2(theta1) where
-//    theta1 < 45 degrees (c1^2 > 1/2; either form is accurate near 45 degrees, and the test needs
-//    no sin^2): there c1's absolute error, amplified by eta^2, would dominate once eta >> 1
-//    (leaving a dense medium near normal incidence); (eta c1)^2 + (1 - eta^2) with one fma
-//    elsewhere: at grazing sin^2 theta1 rounds c1 away. 1 - eta^2 is formed from the
+//  - cos^2(theta_t) from the better of two forms, per ray: for a ray leaving a denser medium
+//    (eta > 1), 1 - eta^2 sin^2(theta1) where theta1 < 45 degrees (c1^2 > 1/2; either form is
+//    accurate near 45 degrees, and the test needs no sin^2): there c1's absolute error, amplified
+//    by eta^2, would dominate once eta >> 1 (near normal incidence); (eta c1)^2 + (1 - eta^2) with
+//    one fma elsewhere, at grazing (where sin^2 theta1 rounds c1 away) and for every ray into a
+//    medium at least as dense (eta <= 1: nothing amplifies c1's error there, c2 >= eta c1, and a
+//    lane set of such rays needs neither the choice nor the floors). 1 - eta^2 is formed from the
 //    indices: eta_t - eta_i is exact when they are within a factor 2 (Sterbenz), so thin layers of
 //    air keep their index step.
 //  - T = eta (I_hat + c1 N_hat) - c2 N_hat, i.e. the note's eta I + (eta c1 - c2) N with the
@@ -92,16 +94,31 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_stable_with_incidence)
   // no subnormal sin^2 loses bits at absurd ratios.
   refract_vec3_v eta_tangential = REFRACT_FN(refract_scale3)(g.tangential, k.eta);
   refract_real_v eta_c1 = k.eta * g.cos1;
-  refract_real_v cos2_theta_t =
-      g.cos1 * g.cos1 > REFRACT_R(0.5)
-          ? REFRACT_R(1) - REFRACT_FN(refract_dot3_fused)(eta_tangential, eta_tangential)
-          : fma(eta_c1, eta_c1, k.one_minus_eta2);
-  refract_mask_v total_internal_reflection = !(cos2_theta_t >= REFRACT_R(0));
-  // c2 at least 8 epsilon: at the critical angle (cos^2 within rounding of 0) the tangential
-  // part's own rounding (~u off the surface) must not carry T to the wrong side; the floor moves
-  // T by at most 8 epsilon there, and nowhere else (outside the TIR band c2 > 8 sqrt(u)).
-  refract_real_v c2 =
-      fmax(REFRACT_SQRT(fmax(cos2_theta_t, REFRACT_R(0))), REFRACT_R(8) * REFRACT_REAL_EPSILON);
+  refract_real_v c2;
+  refract_mask_v total_internal_reflection;
+  if (refract_all_v(g.denser)) {
+    // Every lane into a medium at least as dense (eta <= 1): cos^2 theta_t = (eta c1)^2 +
+    // (1 - eta^2) >= 1 - eta^2 >= 0, so no lane is totally reflected (the test is for NaN input),
+    // and c1's absolute error of a few u moves c2 by at most eta times that (c2 >= eta c1): the
+    // fma form is accurate at every angle, and needs neither the choice below nor its floors.
+    refract_real_v cos2_theta_t = fma(eta_c1, eta_c1, k.one_minus_eta2);
+    total_internal_reflection = !(cos2_theta_t >= REFRACT_R(0));
+    c2 = REFRACT_SQRT(cos2_theta_t);
+  } else {
+    // The lanes into a denser medium as above (the same bits whatever their neighbours), the
+    // others by the better of the two forms.
+    refract_real_v cos2_theta_t =
+        (g.cos1 * g.cos1 > REFRACT_R(0.5)) & !g.denser
+            ? REFRACT_R(1) - REFRACT_FN(refract_dot3_fused)(eta_tangential, eta_tangential)
+            : fma(eta_c1, eta_c1, k.one_minus_eta2);
+    total_internal_reflection = !(cos2_theta_t >= REFRACT_R(0));
+    // c2 at least 8 epsilon: at the critical angle (cos^2 within rounding of 0) the tangential
+    // part's own rounding (~u off the surface) must not carry T to the wrong side; the floor
+    // moves T by at most 8 epsilon there, and nowhere else (outside the TIR band c2 > 8 sqrt(u);
+    // into a denser medium c2 >= sqrt(1 - eta^2), sqrt(epsilon) at the least, unless eta = 1,
+    // where T is I).
+    c2 = fmax(REFRACT_SQRT(fmax(cos2_theta_t, REFRACT_R(0))), REFRACT_R(8) * REFRACT_REAL_EPSILON);
+  }
   refract_vec3_v refracted = REFRACT_FN(refract_fma3)(g.normal, -c2, eta_tangential);
   *t = REFRACT_FN(refract_zero_where3)(
       REFRACT_FN(refract_unchanged_where)(refracted, i, g, k.same_index),

@@ -15,8 +15,9 @@ REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_make_vec3)(refract_real_v x, re
 REFRACT_INLINE refract_real_v REFRACT_FN(refract_dot3)(refract_vec3_v a, refract_vec3_v b) {
   return a.x * b.x + a.y * b.y + a.z * b.z;
 }
-// a·b with the products fused into the sum: two roundings fewer, and two operations (|I|^2 and
-// |N|^2 of the geometry of incidence, the stable Heckbert form's |eta (I_hat + c1 N_hat)|^2).
+// a·b with the products fused into the sum: two roundings fewer, and two operations (|I|^2, |N|^2
+// and I·N of the side test and the geometry of incidence, the stable Heckbert form's
+// |eta (I_hat + c1 N_hat)|^2).
 REFRACT_INLINE refract_real_v REFRACT_FN(refract_dot3_fused)(refract_vec3_v a, refract_vec3_v b) {
   return fma(a.z, b.z, fma(a.y, b.y, a.x * b.x));
 }
@@ -139,17 +140,19 @@ REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3_accurate)(refract_vec3_v
 // Under float-fast's licence to reassociate, the compiler may drop the error terms: then the
 // products and one sum in double decide it (exact unless |a·b| < 2^-52 |a||b|).
 // products_bound: at least |a_x b_x| + |a_y b_y| + |a_z b_z| (refract_dot3_positive passes that sum;
-// the batch kernel of the stable forms (|a|^2 + |b|^2)/2, which it computes for the lengths anyway).
+// the batch kernel of the stable forms |a|^2 + |b|^2, which it computes for the lengths anyway, and
+// which is at least twice the sum: the exact sign is then taken a little further from grazing).
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive_within)(refract_vec3_v a,
                                                                  refract_vec3_v b,
                                                                  refract_real_v products_bound) {
-  // The rounded dot product first: its error is at most 3u products_bound (u = epsilon/2) plus 3
-  // times the underflow threshold (a product that underflows, or is flushed to zero, is off by
-  // less than REFRACT_REAL_MIN), so beyond 4 epsilon (8u) of the bound plus 4 REFRACT_REAL_MIN its
-  // sign is exact (a bound rounded a few u low still leaves the margin above 3u). Only where a
+  // The rounded dot product first (one product and two fmas, each rounded once): its error is at
+  // most 2u products_bound (u = epsilon/2) plus 3 times the underflow threshold (a result that
+  // underflows, or is flushed to zero, is off by less than REFRACT_REAL_MIN), so beyond 4 epsilon
+  // (8u) of the bound plus 4 REFRACT_REAL_MIN its sign is exact (a bound rounded a few u low still
+  // leaves the margin above 2u). Only where a
   // lane is nearer to grazing (or not finite) does the lane set pay for the exact sign below.
   {
-    refract_real_v rounded = REFRACT_FN(refract_dot3)(a, b);
+    refract_real_v rounded = REFRACT_FN(refract_dot3_fused)(a, b);
     refract_real_v margin =
         fma(products_bound, REFRACT_R(4) * REFRACT_REAL_EPSILON, REFRACT_R(4) * REFRACT_REAL_MIN);
     if (refract_all_v(fabs(rounded) > margin)) return rounded > REFRACT_R(0);
@@ -204,9 +207,12 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a
 // large index ratio (eta^2 sin^2 theta1) amplifies (docs/numerics.md, "Large ratios"); into a
 // medium at least as dense nothing amplifies it, and the cancelling form is enough
 // (refract_incidence_turned).
+//   denser      the lanes whose ray enters a medium at least as dense (eta_i <= eta_t), which
+//               took the cancelling tangential part, and which no formula can totally reflect
 typedef struct {
   refract_vec3_v normal, tangential;
   refract_real_v cos1, sin2;
+  refract_mask_v denser;
 } REFRACT_FN(refract_incidence);
 
 // 1/sqrt(s) for s = 1 + d within REFRACT_REAL_NEAR_UNIT of 1 (d = s - 1 is exact there, Sterbenz):
@@ -217,6 +223,14 @@ typedef struct {
 // normalisation took it three times more (docs/benchmark.md, "What stability costs").
 REFRACT_INLINE refract_real_v REFRACT_FN(refract_near_unit_inverse_length)(refract_real_v d) {
   return fma(d, fma(d, REFRACT_R(0.375), REFRACT_R(-0.5)), REFRACT_R(1));
+}
+
+// I_hat + c1 N_hat, given N_hat and c1 in g, I (scaled as for the lengths) and 1/|I|: the
+// tangential part of I_hat, cancelling (its absolute error a few u).
+REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_tangential_cancelling)(REFRACT_FN(refract_incidence) g,
+                                                                   refract_vec3_v i,
+                                                                   refract_real_v inverse_i) {
+  return REFRACT_FN(refract_fma3)(g.normal, g.cos1, REFRACT_FN(refract_scale3)(i, inverse_i));
 }
 
 // The geometry of I on N, or on -N where `turn` is set: the batch kernel turns N to I's side for
@@ -245,7 +259,7 @@ REFRACT_INLINE REFRACT_FN(refract_incidence)
     inverse_i = REFRACT_FN(refract_near_unit_inverse_length)(square_i - REFRACT_R(1));
     inverse_in = inverse_i * inverse_n;
     // I·N of the values given: the side test's rounded dot product (one copy).
-    dot_in = REFRACT_FN(refract_dot3)(i, n);
+    dot_in = REFRACT_FN(refract_dot3_fused)(i, n);
   } else {
     // Otherwise the lanes near unit as given keep I and N as they are (the same bits as above,
     // whatever the neighbouring lanes: a power of two of 1/2 could round a subnormal component),
@@ -274,26 +288,26 @@ REFRACT_INLINE REFRACT_FN(refract_incidence)
     inverse_i = near_unit ? series_i : divided_in * length_n;
     inverse_n = near_unit ? series_n : divided_in * length_i;
     inverse_in = near_unit ? series_i * series_n : divided_in;
-    dot_in = REFRACT_FN(refract_dot3)(is, ns);
+    dot_in = REFRACT_FN(refract_dot3_fused)(is, ns);
   }
+  // The sign of the turn as a select of the two scalars it applies to (one masked negation each).
   g.normal = REFRACT_FN(refract_scale3)(ns, turn ? -inverse_n : inverse_n);
-  g.cos1 = dot_in * (turn ? inverse_in : -inverse_in);
+  g.cos1 = (turn ? dot_in : -dot_in) * inverse_in;
   // I_hat + c1 N_hat for the lanes that may take it, the cross products for the others; each
-  // only where a lane of the set needs it.
-  refract_vec3_v cancelling;
-  if (refract_any_v(denser))
-    cancelling =
-        REFRACT_FN(refract_fma3)(g.normal, g.cos1, REFRACT_FN(refract_scale3)(is, inverse_i));
+  // only where a lane of the set needs it. Both branches define the tangential part whole: a
+  // vector defined on one path only was kept by PoCL in memory, one copy per work-item.
   if (refract_all_v(denser)) {
-    g.tangential = cancelling;
+    g.tangential = REFRACT_FN(refract_tangential_cancelling)(g, is, inverse_i);
   } else {
     refract_vec3_v i_cross_n = REFRACT_FN(refract_cross3_accurate)(is, ns);
     g.tangential = REFRACT_FN(refract_scale3)(REFRACT_FN(refract_cross3)(ns, i_cross_n),
                                               inverse_in * inverse_n);
     if (refract_any_v(denser))
-      g.tangential = REFRACT_FN(refract_select3)(g.tangential, cancelling, denser);
+      g.tangential = REFRACT_FN(refract_select3)(
+          g.tangential, REFRACT_FN(refract_tangential_cancelling)(g, is, inverse_i), denser);
   }
   g.sin2 = REFRACT_FN(refract_dot3)(g.tangential, g.tangential);
+  g.denser = denser;
   return g;
 }
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Summarises docs/results/stability/run.sh: per method, size and form, the median kernel time of
-the five kernel sets (before issue #12: d94ebc5; its stable forms as first landed: fbdbbf8;
-6835446; today's without and with the prefetch), the median over the alternating runs of each
+the kernel sets (before issue #12: d94ebc5; its stable forms as first landed: fbdbbf8;
+e36d2ab; today's without and with the prefetch, and today's for rays leaving glass), the median over the alternating runs of each
 run's median, and stable/textbook as the median over the runs of each run's own ratio (both forms
 are measured in the same process, minutes apart from the other runs)."""
 import glob
@@ -29,17 +29,17 @@ def load(pattern):
             {k: statistics.median(v) for k, v in ratios.items()})
 
 
-names = ["before", "first", "earlier", "noprefetch", "after", "leaving"]
+names = ["before", "first", "previous", "noprefetch", "after", "leaving"]
 sets = [load(f"{n}-*.json") for n in names]
 runs = len(glob.glob(os.path.join(d, "after-*.json")))
 print(f"Kernel time, median over {runs} alternating runs of each run's median (15 samples), float "
       "planar r16, PoCL on the CPU; 2^16 rays fit in the cache, 2^24 do not. before: d94ebc5 "
-      "(before issue #12); first: fbdbbf8 (its stable forms as first landed); earlier: 6835446; "
+      "(before issue #12); first: fbdbbf8 (its stable forms as first landed); previous: e36d2ab; "
       "noprefetch: today's kernels without the prefetch (--prefetch-rays 0); after: today's "
       "kernels; leaving: today's kernels, rays from eta1 = 1.5 into eta2 = 1 (eta = 1.5, most "
       "totally reflected). stable/textbook: the median of each run's ratio.\n")
 print("| method | rays | form | " + " | ".join(f"{n} (µs)" for n in names) +
-      " | after/earlier | stable/textbook " + " | ".join(names) + " |")
+      " | after/previous | stable/textbook " + " | ".join(names) + " |")
 print("|---" * (5 + 2 * len(names)) + "|")
 after = sets[-1][0]
 for (m, n, f) in sorted(after):
