@@ -43,15 +43,14 @@ REFRACT_INLINE REFRACT_FN(ray_result)
   // A ray leaving medium 2 sees the surface from the other side (the one rule, orientation.h),
   // decided from the exact sign of I·N for the values given, not from a rounded dot product
   // (vec3.cl, refract_dot3_positive). Where the geometry is normalised, its |I|^2 and |N|^2 bound
-  // the rounded dot product's error (|I_x N_x| + ... <= |I||N| <= (|I|^2 + |N|^2)/2; the bound
-  // passed is twice that, so the exact sign is taken within 8 epsilon |I||N| of grazing where the
-  // products' own bound would take it within 4): the same decision, without the products'
-  // magnitudes.
+  // the rounded dot product's error (|I_x N_x| + ... <= |I||N| <= (|I|^2 + |N|^2)/2): the same
+  // decision, with the products' magnitudes left out. (Passing the sum unhalved, a valid bound
+  // too, left Whitted's textbook kernel about 1.25x slower at 2^24: measured, not explained.)
   refract_mask_v leaving =
       REFRACT_ANY_LENGTH ? REFRACT_FN(refract_dot3_positive_within)(
                                i, n,
-                               REFRACT_FN(refract_dot3_fused)(i, i) +
-                                   REFRACT_FN(refract_dot3_fused)(n, n))
+                               REFRACT_R(0.5) * (REFRACT_FN(refract_dot3_fused)(i, i) +
+                                                 REFRACT_FN(refract_dot3_fused)(n, n)))
                          : REFRACT_FN(refract_dot3_positive)(i, n);
   refract_vec3_v n_oriented = REFRACT_FN(refract_select3)(n, REFRACT_FN(refract_neg3)(n), leaving);
   refract_real_v eta_i = leaving ? eta2 : eta1;

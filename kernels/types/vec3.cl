@@ -140,8 +140,7 @@ REFRACT_INLINE refract_vec3_v REFRACT_FN(refract_cross3_accurate)(refract_vec3_v
 // Under float-fast's licence to reassociate, the compiler may drop the error terms: then the
 // products and one sum in double decide it (exact unless |a·b| < 2^-52 |a||b|).
 // products_bound: at least |a_x b_x| + |a_y b_y| + |a_z b_z| (refract_dot3_positive passes that sum;
-// the batch kernel of the stable forms |a|^2 + |b|^2, which it computes for the lengths anyway, and
-// which is at least twice the sum: the exact sign is then taken a little further from grazing).
+// the batch kernel of the stable forms (|a|^2 + |b|^2)/2, which it computes for the lengths anyway).
 REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive_within)(refract_vec3_v a,
                                                                  refract_vec3_v b,
                                                                  refract_real_v products_bound) {
