@@ -148,8 +148,8 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive_within)(refract_v
   // most 2u products_bound (u = epsilon/2) plus 3 times the underflow threshold (a result that
   // underflows, or is flushed to zero, is off by less than REFRACT_REAL_MIN), so beyond 4 epsilon
   // (8u) of the bound plus 4 REFRACT_REAL_MIN its sign is exact (a bound rounded a few u low still
-  // leaves the margin above 2u). Only where a
-  // lane is nearer to grazing (or not finite) does the lane set pay for the exact sign below.
+  // leaves the margin above 2u). Only where a lane is nearer to grazing (or not finite) does the
+  // lane set pay for the exact sign below.
   {
     refract_real_v rounded = REFRACT_FN(refract_dot3_fused)(a, b);
     refract_real_v margin =
@@ -289,7 +289,7 @@ REFRACT_INLINE REFRACT_FN(refract_incidence)
     inverse_in = near_unit ? series_i * series_n : divided_in;
     dot_in = REFRACT_FN(refract_dot3_fused)(is, ns);
   }
-  // The sign of the turn as a select of the two scalars it applies to (one masked negation each).
+  // The turn's sign goes onto the scalars (1/|N| and I·N), not onto the vectors.
   g.normal = REFRACT_FN(refract_scale3)(ns, turn ? -inverse_n : inverse_n);
   g.cos1 = (turn ? dot_in : -dot_in) * inverse_in;
   // I_hat + c1 N_hat for the lanes that may take it, the cross products for the others; each
