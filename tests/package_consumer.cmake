@@ -118,8 +118,22 @@ function(consumer kind build_dir)
       -B ${scratch}/build -G ${GENERATOR} -DCMAKE_CXX_COMPILER=${CXX_COMPILER}
       -DCMAKE_BUILD_TYPE=${BUILD_TYPE} -DCMAKE_PREFIX_PATH=${prefix})
   run("${kind}: building the consumer" ${CMAKE_COMMAND} --build ${scratch}/build)
-  run("${kind}: the consumer" ${CMAKE_COMMAND} -E env --unset=LD_LIBRARY_PATH
-      ${scratch}/build/consumer)
+  # With a PoCL cache of its own, empty, so that the library's kernel and the consumer's own
+  # kernel (which includes the installed device header) are compiled here: a C++ application's
+  # stderr carries no compiler output (PoCL prints "N warnings generated." there).
+  file(REMOVE_RECURSE ${scratch}/pocl-cache)
+  file(MAKE_DIRECTORY ${scratch}/pocl-cache)
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env --unset=LD_LIBRARY_PATH
+                          POCL_CACHE_DIR=${scratch}/pocl-cache ${scratch}/build/consumer
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  message(STATUS "${kind}: the consumer: ${out}")
+  if(rc)
+    message(FATAL_ERROR "${kind}: the consumer failed: ${rc}\n${err}")
+  endif()
+  if(NOT err STREQUAL "")
+    message(FATAL_ERROR "${kind}: the consumer's stderr is not empty (a kernel build's compiler "
+                        "output?):\n${err}")
+  endif()
   run("${kind}: configuring the boundary consumer" ${CMAKE_COMMAND} -S ${boundary}
       -B ${scratch}/boundary -G ${GENERATOR} -DCMAKE_CXX_COMPILER=${CXX_COMPILER}
       -DCMAKE_BUILD_TYPE=${BUILD_TYPE} -DCMAKE_PREFIX_PATH=${prefix})

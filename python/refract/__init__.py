@@ -44,7 +44,8 @@ from ._refract import (  # noqa: F401  (re-exported)
 __all__ = [
     "ArgumentError", "BuildError", "Engine", "Error", "HostMemoryError", "Material",
     "OpenCLError", "Scene", "UnsupportedError", "OUTPUTS", "DEFAULT_OUTPUTS", "AccuracyRow",
-    "accuracy", "catalogue", "default_engine", "devices", "material", "trace",
+    "accuracy", "catalogue", "default_engine", "device_functions_source", "devices", "material",
+    "trace",
 ]
 __version__ = "0.1.0"
 
@@ -61,6 +62,19 @@ OUTPUTS: tuple[str, ...] = tuple(name for name, _kind, _default in _refract.OUTP
 #: What a plain trace writes (T, R and the status).
 DEFAULT_OUTPUTS: tuple[str, ...] = tuple(
     name for name, _kind, default in _refract.OUTPUT_TABLE if default)
+
+
+def device_functions_source() -> str:
+    """The OpenCL C text of refract's device functions (every method and form, reflection,
+    Fresnel; lane sets of 1, 4, 8 and 16 rays), for a kernel of your own: put it in front of your
+    source (``pyopencl.Program(ctx, refract.device_functions_source() + mine)``). Every name it
+    defines starts with ``refract_`` or ``REFRACT_``; ``refract_real`` is float unless your source
+    defines ``REFRACT_COMPUTE_DOUBLE`` before it. Conventions as everywhere in refract: I points
+    towards the surface, N is unit and points into the incident medium (against I), and the
+    formulas take eta_i (the incident side's index) and eta_t (the transmitted side's), eta =
+    eta_i / eta_t; each returns the TIR mask and writes the unit T, or the zero vector where the
+    mask is set (docs/embedding.md)."""
+    return _refract.device_functions_source()
 
 
 def devices() -> list[dict[str, Any]]:
@@ -83,12 +97,18 @@ def _round_to_storage(a, precision: str):
 
 def _as_rays(a, precision):
     """Directions as NumPy takes them in: a list or tuple becomes an array of the tier's dtype,
-    and a strided view or a Fortran-order array a C-contiguous copy (an array already so is
-    read in place)."""
+    and a strided view, a Fortran-order array or an array whose data is not aligned to its
+    element size (as unpickled buffers can be: Dask's transfers between workers) a C-contiguous,
+    aligned copy (an array already so is read in place)."""
     if isinstance(a, (list, tuple)):
         a = np.asarray(a, np.float64 if precision in ("double", "float64") else np.float32)
-    if isinstance(a, np.ndarray) and not a.flags.c_contiguous:
-        a = np.ascontiguousarray(a)
+    return _readable_in_place(a)
+
+
+def _readable_in_place(a):
+    """An array the kernel can read in place (C-contiguous, aligned): itself, or such a copy."""
+    if isinstance(a, np.ndarray) and not (a.flags.c_contiguous and a.flags.aligned):
+        a = np.require(a, requirements=["C", "A"])
     return a
 
 
@@ -243,9 +263,9 @@ class Engine:
         traces copied to and from the device (zero-copy traces copy nothing);
         ``buffers_in_place``, host arrays the device used where they lie; ``bytes_converted``,
         the copies ``trace`` made of its inputs before the engine saw them (float64 rounded to
-        float32 under a float tier, lists, strided views and Fortran-order arrays made
-        C-contiguous, one normal repeated for every ray, interface indices made int32, the
-        columns of an (n,4) stokes array)."""
+        float32 under a float tier, lists, strided views, Fortran-order and unaligned arrays
+        made C-contiguous and aligned, one normal repeated for every ray, interface indices
+        made int32, the columns of an (n,4) stokes array)."""
         stats = dict(self._e.transfer_stats())
         with self._converted_lock:
             stats["bytes_converted"] = self._converted
@@ -304,9 +324,9 @@ class Engine:
         incident = _as_rays(_round_to_storage(incident, precision), precision)
         normal = _as_rays(_round_to_storage(normal, precision), precision)
         normal = _one_normal_for_every_ray(normal, incident)
-        interface = _as_interface_indices(interface)
-        wavelength = _round_to_storage(wavelength, precision)
-        path_length = _round_to_storage(path_length, precision)
+        interface = _readable_in_place(_as_interface_indices(interface))
+        wavelength = _readable_in_place(_round_to_storage(wavelength, precision))
+        path_length = _readable_in_place(_round_to_storage(path_length, precision))
         stokes = _stokes_planes(stokes, precision)
         self._count_conversions(given, (incident, normal, interface, wavelength, path_length,
                                         stokes))
@@ -532,7 +552,7 @@ def _stokes_planes(stokes, precision):
         return [_round_to_storage(np.ascontiguousarray(stokes[:, c]), precision)
                 for c in range(4)]
     if isinstance(stokes, (list, tuple)) and len(stokes) == 4:
-        return [_round_to_storage(plane, precision) for plane in stokes]
+        return [_readable_in_place(_round_to_storage(plane, precision)) for plane in stokes]
     raise ArgumentError(f"stokes is a {type(stokes).__name__}; expected an (n,4) array or a "
                         "sequence of four (n,) arrays (S0..S3)")
 

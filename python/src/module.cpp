@@ -27,6 +27,7 @@
 #include "refract/engine.hpp"
 #include "refract/error.hpp"
 #include "refract/hard_cases.hpp"
+#include "refract/kernel_source.hpp"
 #include "refract/materials.hpp"
 #include "refract/scene.hpp"
 #include "refract/scene_tracer.hpp"
@@ -654,6 +655,8 @@ PYBIND11_MODULE(_refract, m) {
   py::list inputs;
   for (const auto& row : input_table) inputs.append(std::string(row.name));
   m.attr("INPUT_NAMES") = py::tuple(inputs);
+
+  m.def("device_functions_source", [] { return device_functions_source(); });
 
   m.def("devices", [] {
     py::list r;

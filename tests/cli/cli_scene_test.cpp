@@ -963,6 +963,69 @@ TEST_P(CliSceneRejects, WithExit2AndNoOutput) {
   }
 }
 
+// The first build of each kernel prints nothing on stderr under --quiet: PoCL passes the
+// compiler's diagnostics there (a kernel with warnings printed "239 warnings generated." on every
+// cold build). A PoCL cache of the test's own starts empty, so every program is compiled here: the
+// plain traces of the three tiers, and a scene with every effect (a conductor, a coating,
+// absorption, dispersion, polarisation) and every output.
+TEST_F(CliSceneFixture, ColdKernelBuildsPrintNothingUnderQuiet) {
+  const EnvChanges cold = {{"POCL_CACHE_DIR", (work_ / "pocl-cache").string()}};
+  fs::create_directories(work_ / "pocl-cache");
+  for (const char* precision : {"float", "float-fast", "double"}) {
+    const CliResult r = run({"trace", "--generate", "100", "--eta1", "1", "--eta2", "1.5",
+                             "--precision", precision, "--quiet"},
+                            cold);
+    ASSERT_EQ(r.exit_code, 0) << describe(r);
+    EXPECT_EQ(r.err, "") << precision;
+  }
+  std::string every;
+  for (const auto& row : refract::output_table) {
+    if (!every.empty()) every += ',';
+    every += '"' + std::string(row.name) + '"';
+  }
+  std::ofstream(work_ / "scene.json") << R"({
+    "materials": {"MgF2": 1.38, "dyed-water": {"index": "water", "absorption": {"kappa": 2e-6}}},
+    "interfaces": [
+      {"name": "mirror", "outside": "air", "inside": "gold"},
+      {"name": "lens", "outside": "air", "inside": "N-BK7",
+       "coating": [{"material": "MgF2", "thickness_nm": 99.64}]},
+      {"name": "pane", "outside": "dyed-water", "inside": "N-BK7"}],
+    "rays": {"wavelength_nm": [450, 650]},
+    "dispersion": "formula",
+    "outputs": [)" << every << "]}";
+  write_npy(work_ / "I.npy", {3, 3}, std::vector<float>{0, 0, -1, 0.6f, 0, -0.8f, 0.8f, 0, -0.6f});
+  write_npy(work_ / "N.npy", {1, 3}, std::vector<float>{0, 0, 1});
+  write_npy(work_ / "W.npy", {3}, std::vector<float>{450, 550, 650});
+  write_npy(work_ / "IDX.npy", {3}, std::vector<std::int32_t>{0, 1, 2});
+  write_npy(work_ / "S.npy", {3, 4}, std::vector<float>{1, 1, 0, 0, 1, 0, 1, 0, 1, 0, 0, 1});
+  write_npy(work_ / "D.npy", {3}, std::vector<float>{1, 2, 3});
+  for (const char* precision : {"float", "double"}) {
+    const CliResult r = run({"trace",
+                             "--scene",
+                             (work_ / "scene.json").string(),
+                             "--incident",
+                             (work_ / "I.npy").string(),
+                             "--normal",
+                             (work_ / "N.npy").string(),
+                             "--wavelength",
+                             (work_ / "W.npy").string(),
+                             "--interface",
+                             (work_ / "IDX.npy").string(),
+                             "--stokes",
+                             (work_ / "S.npy").string(),
+                             "--path-length",
+                             (work_ / "D.npy").string(),
+                             "--precision",
+                             precision,
+                             "--quiet",
+                             "--out",
+                             (work_ / precision).string()},
+                            cold);
+    ASSERT_EQ(r.exit_code, 0) << describe(r);
+    EXPECT_EQ(r.err, "") << precision;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(CliScene, CliSceneRejects, ::testing::ValuesIn(bad_scenes()),
                          [](const ::testing::TestParamInfo<BadScene>& p) { return p.param.name; });
 

@@ -107,3 +107,55 @@ def test_float64_arrays_trace_in_double_or_are_refused(user):
         engine.enqueue_trace(f_i, f_n, 1.0, 1.5, precision="double")
     with pytest.raises(refract.ArgumentError, match=f"normal is \\({n}, 3\\) float32"):
         engine.enqueue_trace(d_i, f_n, 1.0, 1.5)
+
+
+USERS_KERNEL = """
+__kernel void mine(__global const float* i, __global const float* n, __global float* t,
+                   __global int* tir) {
+  size_t k = get_global_id(0);
+  refract_vec3_x1 a = refract_make_vec3_x1(i[3 * k], i[3 * k + 1], i[3 * k + 2]);
+  refract_vec3_x1 b = refract_make_vec3_x1(n[3 * k], n[3 * k + 1], n[3 * k + 2]), out;
+  tir[k] = refract_heckbert_stable_x1(a, b, 1.0f, 1.5f, &out);
+  t[3 * k] = out.x; t[3 * k + 1] = out.y; t[3 * k + 2] = out.z;
+}"""
+
+
+def test_a_users_kernel_with_the_device_functions(user):
+    """refract.device_functions_source() in front of a user's pyopencl kernel: its T and TIR
+    mask are the library's bit for bit."""
+    context, queue = user
+    program = cl.Program(context, refract.device_functions_source() + USERS_KERNEL).build()
+    incident, normal = batch("float", n=256, seed=9)
+    # Rays entering medium 2 (I.N < 0), as the device functions take them.
+    incident[np.einsum("ij,ij->i", incident, normal) > 0] *= -1
+    d_i, d_n = cla.to_device(queue, incident), cla.to_device(queue, normal)
+    d_t = cla.empty(queue, incident.shape, np.float32)
+    d_tir = cla.empty(queue, (len(incident),), np.int32)
+    program.mine(queue, (len(incident),), None, d_i.data, d_n.data, d_t.data, d_tir.data)
+    host = refract.trace(incident, normal, 1.0, 1.5, outputs=["transmitted", "status"])
+    assert same_bits(d_t.get(), host["transmitted"])
+    valid = host["status"] != 2  # the batch's last rows are invalid input (zero, NaN)
+    assert valid.sum() >= 250
+    assert np.array_equal((d_tir.get() != 0)[valid], host["status"][valid] == 1)
+
+
+def test_a_users_kernel_with_the_device_functions_builds_silently(tmp_path):
+    """The same kernel built by pyopencl in a fresh process with an empty PoCL cache: no
+    CompilerWarning (pyopencl's warning for a non-empty build log, made an error) and nothing on
+    stderr (where PoCL prints "N warnings generated.": for this program it does so with an empty
+    build log, so the log alone cannot tell)."""
+    import os
+    import subprocess
+    import sys
+    code = f"""
+import warnings, pyopencl as cl, refract
+warnings.simplefilter("error", cl.CompilerWarning)
+platform = next(p for p in cl.get_platforms() if "Portable" in p.name)
+context = cl.Context(devices=platform.get_devices())
+cl.Program(context, refract.device_functions_source() + {USERS_KERNEL!r}).build()
+"""
+    env = dict(os.environ, POCL_CACHE_DIR=str(tmp_path / "pocl"),
+               PYOPENCL_CACHE_DIR=str(tmp_path / "pyopencl"), PYOPENCL_NO_CACHE="1")
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""

@@ -3,7 +3,9 @@ layouts, scenes and materials."""
 
 import itertools
 import json
+import os
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -273,3 +275,63 @@ def test_inputs_are_converted_as_numpy_would(engine):
     with pytest.raises(refract.ArgumentError, match="interface: element 1 is 4294967296"):
         refract.trace(incident[:2], normal[:2], scene=scene,
                       interface=np.array([0, 2**32], np.int64))
+
+
+def unaligned(a):
+    """A C-contiguous copy of `a` whose data starts one byte past an element boundary (as
+    unpickled buffers can be: Dask's transfers between workers)."""
+    raw = np.zeros(a.nbytes + 1, np.uint8)
+    view = raw[1:].view(a.dtype).reshape(a.shape)
+    view[...] = a
+    assert view.flags.c_contiguous and not view.flags.aligned
+    return view
+
+
+def test_unaligned_arrays_are_copied_and_counted():
+    """Arrays whose data is not aligned to their element size are traced from an aligned copy
+    (the kernels read elements whole), counted in transfer_stats, with the same results."""
+    engine = refract.Engine()
+    incident, normal = batch("float", n=301, seed=25)
+    want = engine.trace(incident, normal, 1.0, 1.5)
+    before = engine.transfer_stats()["bytes_converted"]
+    got = engine.trace(unaligned(incident), unaligned(normal), 1.0, 1.5)
+    for name in want:
+        assert same_bits(got[name], want[name]), name
+    assert engine.transfer_stats()["bytes_converted"] - before == incident.nbytes * 2
+    w = np.linspace(450, 650, len(incident)).astype(np.float32)
+    options = dict(material1="air", material2="water", outputs=["transmitted", "eta"])
+    want = engine.trace(incident, normal, wavelength=w, **options)
+    got = engine.trace(incident, normal, wavelength=unaligned(w), **options)
+    for name in want:
+        assert same_bits(got[name], want[name]), name
+
+
+def test_cold_kernel_builds_print_nothing_on_stderr(tmp_path):
+    """A fresh process with an empty PoCL cache compiles each kernel it traces with: nothing on
+    its stderr (PoCL passes the compiler's diagnostics there, "239 warnings generated." per build
+    before the kernels were made warning-free): the plain tiers and a scene with every effect."""
+    code = """
+import numpy as np, refract
+rng = np.random.default_rng(1)
+i = rng.normal(size=(64, 3)); i /= np.linalg.norm(i, axis=1, keepdims=True); i[:, 2] = -abs(i[:, 2])
+n = np.array([0.0, 0.0, 1.0])
+for p in ("float", "float-fast", "double"):
+    refract.trace(i, n, 1.0, 1.5, precision=p)
+scene = {"materials": {"MgF2": 1.38,
+                       "dyed-water": {"index": "water", "absorption": {"kappa": 2e-6}}},
+         "interfaces": [{"name": "mirror", "outside": "air", "inside": "gold"},
+                        {"name": "lens", "outside": "air", "inside": "N-BK7",
+                         "coating": [{"material": "MgF2", "thickness_nm": 99.64}]},
+                        {"name": "pane", "outside": "dyed-water", "inside": "N-BK7"}],
+         "rays": {"wavelength_nm": [450, 650]}, "dispersion": "formula",
+         "outputs": list(refract.OUTPUTS)}
+for p in ("float", "double"):
+    r = refract.trace(i, n, scene=scene, precision=p, wavelength=np.linspace(450, 650, 64),
+                      interface=np.arange(64) % 3, path_length=np.ones(64),
+                      stokes=np.tile([1.0, 1.0, 0.0, 0.0], (64, 1)))
+    assert set(r) == set(refract.OUTPUTS)
+"""
+    env = dict(os.environ, POCL_CACHE_DIR=str(tmp_path))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""
