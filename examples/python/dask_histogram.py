@@ -4,8 +4,9 @@ transmitted rays' angles from the normal, chunk by chunk: no process ever holds 
     build/venv/bin/python3 examples/python/dask_histogram.py [--log2-rays 28] [--workers 2]
 
 Each chunk is generated on the worker that traces it (directions uniform over the hemisphere
-facing the surface, I towards the surface; N = +z into medium 1, the air) and traced there with
-that worker process's one Engine (refract.dask); only the histogram's counts come back.
+facing the surface, I towards the surface; one normal, N = +z into medium 1, the air, for every
+ray) and traced there with that worker process's one Engine (refract.dask); only the
+histogram's counts come back.
 """
 
 import argparse
@@ -20,21 +21,26 @@ import refract
 import refract.dask
 
 
+#: One normal for every ray: +z, into medium 1 (the air).
+NORMAL = np.float32([0, 0, 1])
+
+
 def incident_block(block_info=None):
-    """Rays of one chunk: unit directions with I·N < 0 (coming down onto the surface)."""
+    """Rays of one chunk: unit directions uniform over the hemisphere with I·N < 0 (coming down
+    onto the surface). Archimedes: z uniform on (-1, 0] and the azimuth uniform make the
+    directions uniform, in float32 throughout (a tenth of the time of normalising Gaussian
+    vectors in float64, so that generating a chunk does not outweigh tracing it)."""
     (start, stop), _ = block_info[None]["array-location"]
     rng = np.random.default_rng(start)  # one seed per chunk: the same rays on any cluster
-    v = rng.standard_normal((stop - start, 3), dtype=np.float32)
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    v[:, 2] = -np.abs(v[:, 2])
+    u = rng.random((2, stop - start), dtype=np.float32)
+    v = np.empty((stop - start, 3), np.float32)
+    z = v[:, 2]
+    np.negative(u[0], out=z)
+    r = np.sqrt(np.float32(1) - z * z)
+    phi = u[1] * np.float32(2 * np.pi)
+    np.multiply(r, np.cos(phi), out=v[:, 0])
+    np.multiply(r, np.sin(phi), out=v[:, 1])
     return v
-
-
-def normal_block(block_info=None):
-    (start, stop), _ = block_info[None]["array-location"]
-    n = np.zeros((stop - start, 3), np.float32)
-    n[:, 2] = 1
-    return n
 
 
 def exit_angle_deg(t):
@@ -54,8 +60,7 @@ def main():
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         incident = da.map_blocks(incident_block, chunks=chunks, dtype=np.float32)
-        normal = da.map_blocks(normal_block, chunks=chunks, dtype=np.float32)
-        r = refract.dask.trace(incident, normal, material1="air", material2="N-BK7",
+        r = refract.dask.trace(incident, NORMAL, material1="air", material2="N-BK7",
                                outputs=["transmitted"])
         angles = r["transmitted"].map_blocks(exit_angle_deg, drop_axis=1, dtype=np.float64)
         counts, edges = da.histogram(angles, bins=90, range=(0, 90))

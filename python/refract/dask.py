@@ -33,23 +33,14 @@ def worker_engine() -> "refract.Engine":
         return _engine
 
 
-def _trace_block(incident, normal, *scalars, eta1, eta2, record, options, scalar_names):
-    """One block: traced on this worker's Engine, the outputs side by side in one record array
-    (so that every output of a block comes from one trace)."""
-    extra = {name: np.ascontiguousarray(a).reshape(-1) for name, a in zip(scalar_names, scalars)}
+def _trace_block(incident, normal, *scalars, eta1, eta2, options, scalar_names):
+    """One block, traced on this worker's Engine: the trace's own dict of output arrays, which
+    the per-output tasks take apart without a copy."""
+    extra = {name: a for name, a in zip(scalar_names, scalars)}
     stokes = [extra.pop(f"stokes_s{c}") for c in range(4) if f"stokes_s{c}" in extra]
     if stokes:
         extra["stokes"] = stokes
-    result = worker_engine().trace(np.ascontiguousarray(incident), np.ascontiguousarray(normal),
-                                   eta1, eta2, **extra, **options)
-    block = np.empty(incident.shape[0], record)
-    for name in record.names:
-        block[name] = result[name]
-    return block
-
-
-def _field(block, name):
-    return np.ascontiguousarray(block[name])
+    return worker_engine().trace(incident, normal, eta1, eta2, **extra, **options)
 
 
 def _output_kinds():
@@ -80,18 +71,21 @@ def trace(incident: Any, normal: Any, eta1: float | None = None, eta2: float | N
         if value is not None:
             options[name] = value
     incident = da.asarray(incident)
-    normal = da.asarray(normal)
     if incident.ndim != 2 or incident.shape[1] not in (3, 4):
         raise refract.ArgumentError(f"incident is {incident.shape}: refract.dask traces (n,3) "
                                     "or (n,4) rows, chunked along the rays")
-    if normal.shape in ((3,), (1, 3)) and incident.shape[1] == 3:
-        # One normal for every ray (the CLI's --normal x,y,z), repeated lazily per chunk.
-        normal = da.broadcast_to(normal.reshape(1, 3), incident.shape,
-                                 chunks=(incident.chunks[0], (3,)))
-    if normal.shape != incident.shape:
-        raise refract.ArgumentError(f"normal is {normal.shape} but incident {incident.shape}")
     incident = incident.rechunk({1: -1})
-    normal = normal.rechunk(incident.chunks)
+    if np.shape(normal) in ((3,), (1, 3)) and incident.shape[1] == 3:
+        # One normal for every ray (the CLI's --normal x,y,z): given to every block's trace as
+        # it is, which broadcasts it (a (1,3) array in each task, not n rows).
+        normal = np.asarray(normal.compute() if hasattr(normal, "compute") else normal)
+        normal = normal.reshape(1, 3)
+    else:
+        normal = da.asarray(normal)
+        if normal.shape != incident.shape:
+            raise refract.ArgumentError(f"normal is {normal.shape} but incident "
+                                        f"{incident.shape}")
+        normal = normal.rechunk(incident.chunks)
     scalar_names, scalars = [], []
     per_ray = [("wavelength", wavelength), ("interface", interface), ("path_length", path_length)]
     if stokes is not None:
@@ -128,21 +122,35 @@ def trace(incident: Any, normal: Any, eta1: float | None = None, eta2: float | N
             raise refract.ArgumentError(f"outputs: '{name}' is no output (the outputs are "
                                         f"{', '.join(refract.OUTPUTS)})")
         dtype = np.uint8 if kinds[name] == "byte" else real
-        fields.append((name, dtype, (incident.shape[1],)) if kinds[name] == "vector" else
+        fields.append((name, dtype, incident.shape[1]) if kinds[name] == "vector" else
                       (name, dtype))
-    record = np.dtype(fields)
-    traced = da.map_blocks(_trace_block, incident, normal, *[s[:, None] for s in scalars],
-                           eta1=eta1, eta2=eta2, record=record, options=options,
-                           scalar_names=scalar_names, chunks=(incident.chunks[0],), drop_axis=1,
-                           dtype=record, meta=np.empty((0,), record))
+    # One task per block traces it and returns the trace's dict; each output's block is a
+    # getitem task on that dict (no record array, no copies: the arrays the engine wrote are the
+    # blocks), and the output arrays are made from those keys directly (no concatenation
+    # layer: every task costs the scheduler a round trip, which at 2^22 rays a block is of the
+    # order of the trace itself).
+    import operator
+    import uuid
+
+    from dask import delayed
+    from dask.highlevelgraph import HighLevelGraph
+
+    blocks = len(incident.chunks[0])
+    columns = [incident.to_delayed().ravel()]
+    columns.append(normal.to_delayed().ravel() if isinstance(normal, da.Array)
+                   else [normal] * blocks)
+    columns += [s.to_delayed().ravel() for s in scalars]
+    token = uuid.uuid4().hex
+    traced = [delayed(_trace_block)(
+        *row, eta1=eta1, eta2=eta2, options=options, scalar_names=scalar_names,
+        dask_key_name=f"refract-trace-{token}-{k}")
+        for k, row in enumerate(zip(*columns))]
     result = {}
-    for name in names:
-        field = record.fields[name][0]
-        if field.shape:
-            result[name] = traced.map_blocks(_field, name, dtype=field.base,
-                                             chunks=incident.chunks, new_axis=1,
-                                             meta=np.empty((0, 0), field.base))
-        else:
-            result[name] = traced.map_blocks(_field, name, dtype=field,
-                                             meta=np.empty((0,), field))
+    for name, dtype, *width in fields:
+        key = f"refract-{name}-{token}"
+        layer = {((key, k, 0) if width else (key, k)): (operator.getitem, block.key, name)
+                 for k, block in enumerate(traced)}
+        graph = HighLevelGraph.from_collections(key, layer, dependencies=traced)
+        chunks = (incident.chunks[0], (width[0],)) if width else (incident.chunks[0],)
+        result[name] = da.Array(graph, key, chunks, dtype=dtype)
     return result

@@ -84,3 +84,30 @@ def test_dask_one_normal_and_outputs_as_a_comma_string(client, shape):
     computed = dict(zip(r, client.compute(list(r.values()), sync=True)))
     for name in r:
         assert same_bits(computed[name], direct[name]), name
+
+
+def test_dask_blocks_are_the_engines_arrays():
+    """A block of each output is the array the engine wrote: one trace task per block and one
+    getitem per output and block (no record array the outputs are copied through, no
+    concatenation layer), and the blocks are the engine's arrays (64-byte aligned, their memory
+    owned by the engine's capsule), not copies NumPy made.
+    Run in this process (the synchronous scheduler), so the blocks can be looked at."""
+    import dask
+
+    incident, normal = batch("float", n=4000, seed=11)
+    inputs = da.from_array(incident, chunks=(1000, 3)), da.from_array(normal, chunks=(1000, 3))
+    r = refract.dask.trace(*inputs, 1.0, 1.5)
+    graph = {}
+    for a in r.values():
+        graph.update(dict(a.__dask_graph__()))
+    input_keys = set(dict(inputs[0].__dask_graph__())) | set(dict(inputs[1].__dask_graph__()))
+    own = [k for k in graph if k not in input_keys]
+    blocks, outputs = len(inputs[0].chunks[0]), len(r)
+    assert len(own) == blocks * (1 + outputs), sorted(map(str, own))
+    def owner(block):
+        return type(block.base).__name__, block.ctypes.data % 64
+
+    for name, a in r.items():
+        looks = dask.compute(*[dask.delayed(owner)(b) for b in a.to_delayed().ravel()],
+                             scheduler="sync")
+        assert looks == (("PyCapsule", 0),) * blocks, name

@@ -14,8 +14,8 @@ import dask_histogram as ex  # noqa: E402
 import refract  # noqa: E402
 
 info = {None: {"array-location": [(0, 1 << 22), (0, 3)]}}
-steps = {"generate I and N": lambda: (ex.incident_block(info), ex.normal_block(info))}
-i, n = steps["generate I and N"]()
+steps = {"generate I": lambda: ex.incident_block(info)}
+i, n = steps["generate I"](), ex.NORMAL
 engine = refract.Engine()
 steps["trace (material1/2, T only)"] = lambda: engine.trace(
     i, n, material1="air", material2="N-BK7", outputs=["transmitted"])
