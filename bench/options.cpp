@@ -15,6 +15,8 @@ std::string Variant::label() const {
   if (streaming == refract::TraceOptions::Streaming::always) s += " streamed";
   if (streaming == refract::TraceOptions::Streaming::never) s += " cached";
   if (prefetch_rays >= 0) s += " prefetch " + std::to_string(prefetch_rays);
+  if (work_split == refract::TraceOptions::WorkSplit::interleaved) s += " interleaved";
+  if (work_split == refract::TraceOptions::WorkSplit::contiguous) s += " contiguous";
   return s;
 }
 
@@ -29,7 +31,8 @@ std::vector<Variant> Options::variants() const {
           for (int rpi : rays_per_item)
             for (refract::TraceOptions::Streaming st : streaming)
               for (int prefetch : prefetch_rays)
-                out.push_back({method, form, precision, layout, rpi, st, prefetch});
+                for (refract::TraceOptions::WorkSplit split : work_splits)
+                  out.push_back({method, form, precision, layout, rpi, st, prefetch, split});
     }
   return out;
 }
@@ -149,6 +152,15 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
                  "choice: 64 on CPUs), or 0 (none) to 4096 (default auto)")
       ->delimiter(',')
       ->capture_default_str();
+  std::vector<std::string> split{"auto"};
+  app.add_option("--work-split", split,
+                 "How a launch shares its rays among work-items, one variant each: auto (the "
+                 "library's choice), interleaved (a lane set per work-item, work-groups taken in "
+                 "turn), contiguous (a work-group per compute unit, each work-item walking a "
+                 "contiguous share) (default auto)")
+      ->delimiter(',')
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "interleaved", "contiguous"}));
   auto* o_repeats =
       app.add_option("--repeats", o.repeats, "Timed samples per measurement (--quick: 5)")
           ->capture_default_str()
@@ -302,6 +314,14 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
       if (std::find(o.prefetch_rays.begin(), o.prefetch_rays.end(), rays) == o.prefetch_rays.end())
         o.prefetch_rays.push_back(rays);
     }
+    o.work_splits.clear();
+    for (const std::string& w : split) {
+      auto mode = w == "interleaved"  ? refract::TraceOptions::WorkSplit::interleaved
+                  : w == "contiguous" ? refract::TraceOptions::WorkSplit::contiguous
+                                      : refract::TraceOptions::WorkSplit::automatic;
+      if (std::find(o.work_splits.begin(), o.work_splits.end(), mode) == o.work_splits.end())
+        o.work_splits.push_back(mode);
+    }
     if (o.quick) {
       auto has = [](const auto& list, const auto& value) {
         return std::find(list.begin(), list.end(), value) != list.end();
@@ -310,11 +330,13 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
         if (has(o.methods, v.method) && has(o.forms, v.form) && has(o.precisions, v.precision) &&
             has(o.layouts, v.layout) && has(o.rays_per_item, v.rays_per_item) &&
             has(o.streaming, v.streaming))
-          for (int p : o.prefetch_rays) {
-            Variant w = v;
-            w.prefetch_rays = p;
-            o.spread.push_back(w);
-          }
+          for (int p : o.prefetch_rays)
+            for (refract::TraceOptions::WorkSplit split : o.work_splits) {
+              Variant w = v;
+              w.prefetch_rays = p;
+              w.work_split = split;
+              o.spread.push_back(w);
+            }
       if (o.spread.empty())
         throw CLI::ValidationError("--quick",
                                    "no variant of the quick spread passes these filters (without "

@@ -21,6 +21,8 @@ struct Variant {
   refract::TraceOptions::Streaming streaming = refract::TraceOptions::Streaming::automatic;
   /// Software prefetch distance in rays (TraceOptions::prefetch_rays): -1 the library's choice.
   int prefetch_rays = -1;
+  /// How the launch shares the rays among work-items (TraceOptions::work_split).
+  refract::TraceOptions::WorkSplit work_split = refract::TraceOptions::WorkSplit::automatic;
 
   refract::TraceOptions trace_options() const {
     refract::TraceOptions o;
@@ -30,11 +32,13 @@ struct Variant {
     o.rays_per_item = rays_per_item;
     o.streaming = streaming;
     o.prefetch_rays = prefetch_rays;
+    o.work_split = work_split;
     return o;
   }
   Storage storage() const { return storage_of(precision); }
   /// "heckbert stable float packed r4", plus " streamed" / " cached" where streaming is forced
-  /// and " prefetch N" where the prefetch distance is
+  /// and " prefetch N" where the prefetch distance is, " interleaved" / " contiguous" where the
+  /// work split is
   std::string label() const;
 };
 
@@ -47,6 +51,8 @@ struct Options {
   std::vector<int> rays_per_item;
   std::vector<refract::TraceOptions::Streaming> streaming;
   std::vector<int> prefetch_rays;  ///< -1: the library's choice.
+  std::vector<refract::TraceOptions::WorkSplit> work_splits{
+      refract::TraceOptions::WorkSplit::automatic};
 
   int repeats = 7;              ///< Timed samples per competitor (after the warm-up round).
   double min_sample_s = 0.005;  ///< A sample repeats a call until it lasts this long.

@@ -637,6 +637,10 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
                        : v.streaming == refract::TraceOptions::Streaming::never ? "never"
                                                                                 : "auto";
       r["prefetch_rays"] = v.prefetch_rays >= 0 ? Record(v.prefetch_rays) : Record("auto");
+      r["work_split"] =
+          v.work_split == refract::TraceOptions::WorkSplit::interleaved  ? "interleaved"
+          : v.work_split == refract::TraceOptions::WorkSplit::contiguous ? "contiguous"
+                                                                         : "auto";
       check_fields(r, "", c);
       if (!c.samples.empty()) {
         r = summary_fields(r, "kernel", summarize(c.samples));

@@ -48,6 +48,10 @@
 //                          (refract_types.h)
 //   REFRACT_PREFETCH_RAYS  how many rays ahead of its own a work-item prefetches I and N
 //                          (KernelConfig::prefetch_rays; 0: no prefetch)
+//   REFRACT_CONTIGUOUS_WALK  each work-item walks a contiguous share of `walk` rays, a lane set
+//                          a step (KernelConfig::contiguous_walk; 0: one lane set per work-item)
+// Argument walk: the rays of each work-item's share under REFRACT_CONTIGUOUS_WALK (whole lane
+// sets; the host launches one work-group per compute unit), unread otherwise.
 // Argument stream_outputs (set per launch, TraceOptions::streaming): 8- and 16-ray work-items
 // write their outputs with streaming stores where every output is 64-byte aligned (and with
 // ordinary whole-vector stores there otherwise; vector_io.cl, REFRACT_STORE_*).
@@ -136,20 +140,35 @@ REFRACT_INLINE void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_rea
 __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_real* interfaces,
                             uint interface_count, __global const refract_real* effect_table,
                             ulong count, ulong plane_stride,
-                            refract_real eta1, refract_real eta2, uint stream_outputs) {
+                            refract_real eta1, refract_real eta2, uint stream_outputs,
+                            ulong walk) {
   // Offsets are in rays. Buffers not given are NULL with offset 0 (never dereferenced). The rays,
   // the outputs, then the inputs of the effects: the order the kernel was measured with.
   REFRACT_INPUTS(REFRACT_SKIP_OFFSET_IF_DEFAULT)
   REFRACT_OUTPUTS(REFRACT_SKIP_OFFSET)
   REFRACT_INPUTS(REFRACT_SKIP_OFFSET_IF_OPTIONAL)
   if (REFRACT_RAYS_PER_ITEM == 1) {
+#if REFRACT_CONTIGUOUS_WALK
+    const ulong walk_begin = walk * (ulong)get_global_id(0);
+    const ulong walk_end = min(walk_begin + walk, count);
+    for (ulong k = walk_begin; k < walk_end; ++k)
+#else
     ulong k = get_global_id(0);
     if (k < count)
+#endif
       trace_ray_x1(REFRACT_INPUT_ARGS interfaces, interface_count, effect_table, plane_stride,
                    eta1, eta2, REFRACT_OUTPUT_ARGS k);
   } else {
+#if REFRACT_CONTIGUOUS_WALK
+    // A contiguous share of `walk` rays (whole lane sets) per work-item, a lane set a step.
+    const ulong walk_begin = walk * (ulong)get_global_id(0);
+    const ulong walk_end = min(walk_begin + walk, count);
+    for (ulong first = walk_begin; first < walk_end; first += REFRACT_RAYS_PER_ITEM) {
+#else
+    {
     // REFRACT_RAYS_PER_ITEM consecutive rays per work-item, one per SIMD lane.
     ulong first = REFRACT_RAYS_PER_ITEM * (ulong)get_global_id(0);
+#endif
     int store_kind = REFRACT_STORE_UNALIGNED;
     if (REFRACT_RAYS_PER_ITEM >= 8) {
       // Whole-vector stores where every output starts on a 64-byte boundary, so that each wide
@@ -296,5 +315,6 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
         trace_ray_x1(REFRACT_INPUT_ARGS interfaces, interface_count, effect_table, plane_stride,
                      eta1, eta2, REFRACT_OUTPUT_ARGS k);
     }
+    }  // the lane set, or the walk's loop over its lane sets
   }
 }

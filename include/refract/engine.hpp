@@ -59,6 +59,18 @@ struct TraceOptions {
   /// of the time on the table at 2^24 rays there), else 0 (it measured slower for float at 8;
   /// docs/benchmark.md, "Software prefetch"); on other devices 0 (not measured).
   int prefetch_rays = -1;
+  /// How a launch's rays are shared among the work-items (the launch's "work split").
+  enum class WorkSplit {
+    automatic,    ///< On PoCL's CPU device contiguous for the float tiers (float-fast, float,
+                  ///< float-correct), interleaved for mixed and double; interleaved on other
+                  ///< devices (measured on PoCL only: docs/benchmark.md, "Work split").
+    interleaved,  ///< One lane set (rays_per_item rays) per work-item, work-groups of 256 taken
+                  ///< by the device's threads in turn: each thread streams interleaved pieces.
+    contiguous,   ///< As an OpenMP static loop: 256 work-items per compute unit, each walking a
+                  ///< contiguous share of the rays in lane-set steps, so that each work-group
+                  ///< (one thread's) streams one contiguous range.
+  };
+  WorkSplit work_split = WorkSplit::automatic;
 };
 
 /// Where streaming stores start to pay on a device, from a measurement: the batch kernel (Heckbert,
@@ -92,6 +104,9 @@ struct REFRACT_ENGINE_API KernelConfig {
   /// Rays ahead of its own whose I and N a work-item of 4 or more rays prefetches: 0 (none) to
   /// 4096 (TraceOptions::prefetch_rays).
   int prefetch_rays = 0;
+  /// Each work-item walks a contiguous share of the rays in lane-set steps (the kernel takes the
+  /// share as its walk argument) instead of one lane set (TraceOptions::WorkSplit::contiguous).
+  bool contiguous_walk = false;
   Outputs outputs;
   bool tir_handling = true;  ///< false: no TIR test (the scene cannot totally reflect any ray).
   TirPolicy tir_policy = TirPolicy::zero;

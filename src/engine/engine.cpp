@@ -91,6 +91,21 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   c.prefetch_rays = options.prefetch_rays >= 0
                         ? options.prefetch_rays
                         : automatic_prefetch_rays(impl_->info, c.rays_per_item, c.precision);
+  switch (options.work_split) {
+    case TraceOptions::WorkSplit::automatic:
+      c.contiguous_walk = automatic_contiguous_walk(impl_->info, c.precision);
+      break;
+    case TraceOptions::WorkSplit::interleaved:
+      c.contiguous_walk = false;
+      break;
+    case TraceOptions::WorkSplit::contiguous:
+      c.contiguous_walk = true;
+      break;
+    default:
+      throw ArgumentError("TraceOptions::work_split is " +
+                          std::to_string(static_cast<int>(options.work_split)) +
+                          ": not a WorkSplit");
+  }
   return c;
 }
 

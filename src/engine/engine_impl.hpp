@@ -5,6 +5,7 @@
 
 #include <array>
 #include <atomic>
+#include <bitset>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -46,13 +47,16 @@ struct Engine::Impl {
   /// Arguments keep their values between launches (OpenCL 1.2, 5.9.2), so skipping an equal
   /// scalar is exact; buffers are always set (below).
   struct PooledKernel {
-    // Two per input and output of the table (buffer, offset) and 8 more: outputs.h can grow.
-    static constexpr cl_uint kMaxArgs = 64;
+    // Two per input and output of the table (buffer, offset) and the kernel's other arguments
+    // (kernels/trace.cl's refract_batch: the interface and effect tables, count, plane stride,
+    // the two indices, the streaming flag, the walk), with room for outputs.h to grow.
+    static constexpr cl_uint kMaxArgs =
+        2 * static_cast<cl_uint>(input_count + output_count) + 9 + 16;
     cl::Kernel kernel;
     /// Work-group size of every launch: 256, or less where the kernel allows less.
     std::size_t local_size = 256;
     std::array<std::uint64_t, kMaxArgs> value{};  // bit pattern (cl_mem handle for buffers)
-    std::uint64_t known = 0;                      // bit a: value[a] is what the kernel holds
+    std::bitset<kMaxArgs> known;                  // bit a: value[a] is what the kernel holds
 
     /// kernel.setArg(index, v) unless the kernel already holds v.
     template <class T>
@@ -65,16 +69,15 @@ struct Engine::Impl {
         std::memcpy(&bits, &v, sizeof(T));
       }
       if (index >= kMaxArgs) throw Error("PooledKernel: argument index beyond kMaxArgs");
-      const std::uint64_t bit = std::uint64_t{1} << index;
       // Buffers are set every launch: an equal cl_mem handle need not be the same buffer (a
       // released one's handle is reused by the next clCreateBuffer), and a driver that resolves
       // the buffer when the argument is set (Oclgrind; GPU drivers taking its device address)
       // would keep the freed one: Oclgrind read out of bounds and left outputs unwritten.
-      if (!std::is_same_v<T, cl::Buffer> && (known & bit) != 0 && value[index] == bits) return;
-      known &= ~bit;  // unknown if setArg throws
+      if (!std::is_same_v<T, cl::Buffer> && known[index] && value[index] == bits) return;
+      known[index] = false;  // unknown if setArg throws
       kernel.setArg(index, v);
       value[index] = bits;
-      known |= bit;
+      known[index] = true;
     }
   };
   struct CachedProgram {
@@ -142,6 +145,8 @@ int automatic_rays_per_item(const DeviceInfo& device, Layout layout, Precision p
 /// (kernel_config.cpp).
 inline constexpr int max_prefetch_rays = 4096;
 int automatic_prefetch_rays(const DeviceInfo& device, int rays_per_item, Precision precision);
+/// KernelConfig::contiguous_walk when TraceOptions::work_split is automatic.
+bool automatic_contiguous_walk(const DeviceInfo& device, Precision precision);
 
 /// Gives the kernel back to the cache when the launch is done (or failed).
 class KernelLease {

@@ -68,6 +68,7 @@ std::uint64_t KernelConfig::key() const {
   put(static_cast<std::uint64_t>(layout), 3);
   put(static_cast<std::uint64_t>(rays_per_item), 5);
   put(static_cast<std::uint64_t>(prefetch_rays), 13);  // 0 .. 4096
+  put(contiguous_walk ? 1 : 0, 1);
   put(outputs.mask(), output_count);
   put(tir_handling ? 1 : 0, 1);
   put(static_cast<std::uint64_t>(tir_policy), 2);
@@ -99,6 +100,7 @@ std::string KernelConfig::build_options() const {
   o += flag("ANY_LENGTH", method == Method::whitted || form == Form::stable);
   o += number("RAYS_PER_ITEM", rays_per_item);
   o += number("PREFETCH_RAYS", prefetch_rays);
+  o += flag("CONTIGUOUS_WALK", contiguous_walk);
   o += define("OUTPUT_MASK", std::to_string(outputs.mask()));
   o += flag("NO_TIR", !tir_handling);
   o += number("TIR_POLICY", tir_policy);
@@ -165,6 +167,19 @@ int automatic_rays_per_item(const DeviceInfo& device, Layout layout, Precision p
 int automatic_prefetch_rays(const DeviceInfo& device, int rays_per_item, Precision precision) {
   if (!device.is_cpu || device.platform_name.find("Oclgrind") != std::string::npos) return 0;
   return rays_per_item == 16 || (rays_per_item == 8 && stores_double(precision)) ? 64 : 0;
+}
+
+/// The work split when TraceOptions::work_split is automatic: on PoCL's CPU device a contiguous
+/// walk per work-item for the tiers that compute and store float (float-fast, float,
+/// float-correct), where it was as fast or faster at every size and layout measured, and the
+/// interleaved launch for mixed and double, where it was as fast or faster (docs/benchmark.md,
+/// "Work split"). Elsewhere interleaved: not measured.
+bool automatic_contiguous_walk(const DeviceInfo& device, Precision precision) {
+  if (!device.is_cpu ||
+      device.platform_name.find("Portable Computing Language") == std::string::npos)
+    return false;
+  return precision == Precision::float_fast || precision == Precision::float32 ||
+         precision == Precision::float_correct;
 }
 
 }  // namespace refract

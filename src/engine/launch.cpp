@@ -24,9 +24,10 @@ std::size_t buffer_bytes(const cl::Buffer& b) {
 
 /// The kernel's arguments in the order of its parameters (kernels/trace.cl): a buffer and its
 /// offset for every input and every output of the table, then the interface table, its size,
-/// the effect table, the count, the plane stride, the two indices and the streaming flag.
+/// the effect table, the count, the plane stride, the two indices, the streaming flag and the
+/// rays each work-item walks (with a contiguous walk; else unread).
 void set_kernel_args(Engine::Impl::PooledKernel& k, const DeviceBatch& b, const EffectInputs& fx,
-                     double eta1, double eta2, Precision precision, bool stream) {
+                     double eta1, double eta2, Precision precision, bool stream, std::size_t walk) {
   cl_uint a = 0;
   auto view_arg = [&](const BufferView& v) {
     k.set(a++, v.buffer);
@@ -48,6 +49,7 @@ void set_kernel_args(Engine::Impl::PooledKernel& k, const DeviceBatch& b, const 
     k.set(a++, static_cast<cl_float>(eta2));
   }
   k.set(a++, static_cast<cl_uint>(stream ? 1 : 0));
+  k.set(a++, static_cast<cl_ulong>(walk));
 }
 
 }  // namespace
@@ -240,9 +242,17 @@ cl::Event Engine::enqueue_trace_on(const cl::CommandQueue& queue, const DeviceBa
   KernelLease lease(*impl_, config);
   const std::size_t per_item = static_cast<std::size_t>(config.rays_per_item);
   try {
+    const std::size_t local = lease.get().local_size;
+    const std::size_t lane_sets = (b.count + per_item - 1) / per_item;
+    std::size_t items = lane_sets, walk = per_item;
+    if (config.contiguous_walk) {
+      // One work-group per compute unit, each work-item a contiguous share of whole lane sets
+      // (the last share ends at count; shares past it are empty).
+      items = std::max<std::size_t>(1, impl_->info.compute_units) * local;
+      walk = (lane_sets + items - 1) / items * per_item;
+    }
     set_kernel_args(lease.get(), b, fx, eta1, eta2, options.precision,
-                    streams(config, b.count, options.streaming));
-    const std::size_t items = (b.count + per_item - 1) / per_item;
+                    streams(config, b.count, options.streaming), walk);
     // An explicit work-group size for every build, the grid rounded up to a whole number of
     // work-groups (work-items past the last ray do nothing):
     // - PoCL compiles one work-group function per distinct local size. Left to choose
@@ -254,7 +264,6 @@ cl::Event Engine::enqueue_trace_on(const cl::CommandQueue& queue, const DeviceBa
     //   outgrew its thread's stack (SIGSEGV).
     // 256, or less where the kernel allows less: as fast as PoCL's own choice at 2^12-2^16 rays
     // and faster at 2^24 for 1 and 4 rays per work-item (docs/results/workgroup-size-*.md).
-    const std::size_t local = lease.get().local_size;
     queue.enqueueNDRangeKernel(lease.get().kernel, cl::NullRange,
                                cl::NDRange((items + local - 1) / local * local), cl::NDRange(local),
                                &wait_for, &event);

@@ -500,6 +500,61 @@ TEST(Kernels, PrefetchChangesNoResult) {
     }
 }
 
+// The work split decides which work-item traces which rays, never a result: a contiguous walk
+// gives the interleaved launch's bits in every layout and lane width, at sizes below one lane set,
+// around a work-group's worth and beyond one share per work-item (70000 rays on 16 lanes: more
+// than one lane set a work-item on any CPU of up to 17 compute units), with a ragged tail.
+// (run() poisons every output and checks each element was written.)
+TEST(Kernels, WorkSplitChangesNoResult) {
+  Engine& engine = shared_engine();
+  TraceOptions contiguous;
+  contiguous.work_split = TraceOptions::WorkSplit::contiguous;
+  EXPECT_TRUE(engine.config_for(contiguous, Layout::planar, Outputs{}).contiguous_walk);
+  // The library's choice: on PoCL's CPU device contiguous for the float tiers, interleaved for
+  // mixed and double; interleaved elsewhere.
+  const bool pocl_cpu =
+      engine.device().is_cpu &&
+      engine.device().platform_name.find("Portable Computing Language") != std::string::npos;
+  for (Precision p : {Precision::float_fast, Precision::float32, Precision::float_correct,
+                      Precision::mixed, Precision::float64}) {
+    TraceOptions automatic;
+    automatic.precision = p;
+    const bool float_tier = p != Precision::mixed && p != Precision::float64;
+    EXPECT_EQ(engine.config_for(automatic, Layout::planar, Outputs{}).contiguous_walk,
+              pocl_cpu && float_tier)
+        << to_string(p);
+  }
+  TraceOptions interleaved;
+  interleaved.work_split = TraceOptions::WorkSplit::interleaved;
+  EXPECT_FALSE(engine.config_for(interleaved, Layout::planar, Outputs{}).contiguous_walk);
+  EXPECT_NE(engine.config_for(contiguous, Layout::planar, Outputs{})
+                .build_options()
+                .find("-DREFRACT_CONTIGUOUS_WALK=1"),
+            std::string::npos);
+  for (std::size_t count : {std::size_t{5}, std::size_t{1001}, std::size_t{70003}}) {
+    const Rays rays = random_rays(count, test_seed(15), Precision::float32, true);
+    for (Layout layout : {Layout::packed, Layout::xyzw, Layout::planar})
+      for (int lanes : {1, 4, 16}) {
+        SCOPED_TRACE(std::string(to_string(layout)) + " r" + std::to_string(lanes) + ", " +
+                     std::to_string(count) + " rays");
+        RunSpec spec;
+        spec.path = Path::device_buffers;
+        spec.layout = layout;
+        spec.options = {Method::heckbert, Form::stable, Precision::float32, lanes};
+        spec.options.work_split = TraceOptions::WorkSplit::interleaved;
+        const Results interleaved = run(engine, rays, 1.0, 1.5, spec);
+        spec.options.work_split = TraceOptions::WorkSplit::contiguous;
+        const Results walked = run(engine, rays, 1.0, 1.5, spec);
+        EXPECT_EQ(walked.transmitted, interleaved.transmitted);
+        EXPECT_EQ(walked.reflected, interleaved.reflected);
+        EXPECT_EQ(walked.status, interleaved.status);
+      }
+  }
+  TraceOptions bad;
+  bad.work_split = static_cast<TraceOptions::WorkSplit>(7);
+  EXPECT_THROW(engine.config_for(bad, Layout::planar, Outputs{}), ArgumentError);
+}
+
 TEST(Kernels, InvalidInputsGiveStatus2AndZeroVectors) {
   Engine& engine = shared_engine();
   const double inf = INFINITY, nan = NAN;
