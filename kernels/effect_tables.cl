@@ -9,12 +9,17 @@
 //     alpha_outside, kappa_outside, alpha_inside, kappa_inside
 //                      Beer-Lambert: alpha = alpha_x + 4 pi kappa_x / lambda, in 1/mm
 //     film_layers      layers of the interface's thin-film coating (0: bare)
-//     film_at          where they start: per layer, from the outside in, its thickness (nm)
-//                      and its index as a dispersion formula of REFRACT_FORMULA_VALUES
-//                      (indices.cl; a constant where the rays have one wavelength)
+//     film_at          where they start: per layer, from the outside in, REFRACT_FILM_LAYER_VALUES
+//                      values: its thickness (nm); its index n as a dispersion formula of
+//                      REFRACT_FORMULA_VALUES (indices.cl; a constant where the rays have one
+//                      wavelength); its extinction kappa = kappa_0 + kappa_per_nm lambda (the
+//                      library's n + i kappa, kappa >= 0 absorbs: an absorbing dielectric's
+//                      kappa plus alpha lambda/(4 pi)); conductor_rows and conductor_at as above
+//                      for a metal layer (rows > 0: its n, kappa from its table instead).
+//                      The lossless path (REFRACT_FILM_ABSORBING 0) reads only d and n.
 // With REFRACT_EFFECT_WAVELENGTH 0 the host has evaluated everything at the one wavelength the
-// rays carry: one row per conductor, and kappa folded into alpha (kappa = 0), so no wavelength
-// is read. Compiled once, after indices.cl.
+// rays carry: one row per conductor, kappa folded into alpha (kappa = 0), and every layer a
+// constant n and kappa, so no wavelength is read. Compiled once, after indices.cl.
 #define REFRACT_EFFECT_HEADER 4
 #define REFRACT_EFFECT_RECORD 8
 // 4 pi / lambda with lambda in mm = 4 pi 1e6 / lambda_nm.
@@ -28,6 +33,26 @@ typedef struct {
   refract_real lambda;                 // the ray's wavelength (nm), or the scene's one
   uint film_layers, film_at;           // its interface's coating (REFRACT_FILM)
 } refract_ray_effects;
+
+// A conductor's n + ik at lambda from its m >= 1 rows at nm: m wavelengths (nm), then m values
+// of n, m of k.
+REFRACT_INLINE void conductor_index(__global const refract_real* nm, uint m, refract_real lambda,
+                                    refract_real* metal_n, refract_real* metal_k) {
+  __global const refract_real* n = nm + m;
+  __global const refract_real* kk = n + m;
+  if (m == 1) {
+    *metal_n = n[0];
+    *metal_k = kk[0];
+  } else {
+    // The row interval holding lambda (the first where it is not above the next row), as
+    // materials::Material::complex_index finds it; rows are few (about 20 over 380-780 nm).
+    uint j = 0;
+    while (j + 2 < m && lambda > nm[j + 1]) ++j;
+    refract_real t = REFRACT_DIV(lambda - nm[j], nm[j + 1] - nm[j]);
+    *metal_n = n[j] + t * (n[j + 1] - n[j]);
+    *metal_k = kk[j] + t * (kk[j + 1] - kk[j]);
+  }
+}
 
 REFRACT_INLINE refract_ray_effects ray_effects(ulong k, __global const int* interface_index,
                                        __global const scalar_t* wavelength,
@@ -56,23 +81,7 @@ REFRACT_INLINE refract_ray_effects ray_effects(ulong k, __global const int* inte
   if (REFRACT_CONDUCTOR) {
     uint m = (uint)r[0];
     e.conductor = m > 0;
-    if (e.conductor) {
-      __global const refract_real* nm = table + (uint)r[1];
-      __global const refract_real* n = nm + m;
-      __global const refract_real* kk = n + m;
-      if (m == 1) {
-        e.metal_n = n[0];
-        e.metal_k = kk[0];
-      } else {
-        // The row interval holding lambda (the first where it is not above the next row), as
-        // materials::Material::complex_index finds it; rows are few (about 20 over 380-780 nm).
-        uint j = 0;
-        while (j + 2 < m && lambda > nm[j + 1]) ++j;
-        refract_real t = REFRACT_DIV(lambda - nm[j], nm[j + 1] - nm[j]);
-        e.metal_n = n[j] + t * (n[j + 1] - n[j]);
-        e.metal_k = kk[j] + t * (kk[j + 1] - kk[j]);
-      }
-    }
+    if (e.conductor) conductor_index(table + (uint)r[1], m, lambda, &e.metal_n, &e.metal_k);
   }
   if (REFRACT_ABSORPTION) {
     refract_real per_length = REFRACT_DIV(REFRACT_FOUR_PI_PER_NM_IN_MM, lambda);
@@ -98,7 +107,8 @@ REFRACT_INLINE refract_ray_effects ray_effects(ulong k, __global const int* inte
 // A ray leaving (from the inside) meets the layers in the reverse order. An evanescent layer's
 // exponent is capped at 20 (e^-40 ~ 4e-18 of the power tunnels through): beyond it float and
 // double would overflow in cosh and sinh; the cap changes T by less than that.
-#define REFRACT_FILM_LAYER_VALUES (1 + REFRACT_FORMULA_VALUES)
+#define REFRACT_FILM_LAYER_VALUES (5 + REFRACT_FORMULA_VALUES)
+#define REFRACT_FILM_KAPPA (1 + REFRACT_FORMULA_VALUES)
 #define REFRACT_TWO_PI REFRACT_R(6.283185307179586)
 
 typedef struct {
@@ -154,6 +164,197 @@ REFRACT_INLINE void film_amplitude_evanescent(refract_film_matrix m, refract_rea
   *r_im = REFRACT_DIV(REFRACT_R(-2) * x * y, den);
 }
 
+// The geometry both paths start from: the side from the exact sign of I·N, as trace_rays.cl
+// decides it; the cosine from the normalised geometry where the formula takes I and N of any
+// length; the incident and far media's indices n0, nt (the far one's as the index table gives
+// it: a copy of the outside for a conductor), beta = (n0 sin theta0)^2 and g0 = n0 cos theta0.
+typedef struct {
+  int leaving;
+  refract_real cos_i, n0, nt, beta, g0;
+} refract_film_incidence;
+
+REFRACT_INLINE refract_film_incidence film_incidence(refract_vec3_x1 i, refract_vec3_x1 n,
+                                                     refract_real eta1, refract_real eta2) {
+  refract_film_incidence v;
+  v.leaving = refract_dot3_positive_x1(i, n);
+  refract_real cos_i = REFRACT_ANY_LENGTH ? fabs(refract_incidence_of_x1(i, n).cos1)
+                                          : fabs(refract_dot3_x1(i, n));
+  v.cos_i = min(cos_i, REFRACT_R(1));
+  v.n0 = v.leaving ? eta2 : eta1;
+  v.nt = v.leaving ? eta1 : eta2;
+  v.beta = v.n0 * v.n0 * ((REFRACT_R(1) - v.cos_i) * (REFRACT_R(1) + v.cos_i));
+  v.g0 = v.n0 * v.cos_i;
+  return v;
+}
+
+// No wave in: R = 1, T = 0, r_s = r_p = -1 (grazing incidence, the bare interface's limit).
+REFRACT_INLINE refract_film film_none(void) {
+  refract_film f = {REFRACT_R(1),  REFRACT_R(1), REFRACT_R(0),  REFRACT_R(0),
+                    REFRACT_R(-1), REFRACT_R(0), REFRACT_R(-1), REFRACT_R(0),
+                    REFRACT_R(0),  REFRACT_R(0)};
+  return f;
+}
+
+// ---- Absorbing layers and coated conductors (REFRACT_FILM_ABSORBING): complex matrices ----
+//
+// A layer of complex index (a metal, an absorbing dielectric) has complex g, admittances and
+// phase, and its matrix [[cos delta, i sin delta/eta], [i eta sin delta, cos delta]] no longer
+// has the real form above: this path multiplies general complex 2x2 matrices (8 reals per
+// polarisation). It is its own build option so that lossless coatings keep the real form (a
+// quarter of the multiplications per layer product: 16 against 64) and their results bit for bit; a scene turns it on only
+// where a coated interface has an absorbing layer or a conductor inside (effects.cpp, analyse).
+//
+// Everything is computed in Macleod's convention exp(i(wt - kz)), where an index is n - i kappa
+// (kappa >= 0 absorbs; the library's n + i kappa, its complex conjugate), and conjugated at the
+// end, as the lossless path does. In medium j: eps_j = (n_j - i kappa_j)^2, g_j = sqrt(eps_j -
+// beta) on the branch Re g >= 0, Im g <= 0 (the wave exp(-i k0 g z) decays into the medium: the
+// substrate's choice matters; a layer's matrix is even in g), eta_s = g, eta_p = eps/g and delta
+// = 2 pi d g / lambda. With [B; C] = M [1; eta_t] (M the product from the incident side on):
+//   r = (eta0 B - C)/(eta0 B + C),  T = 4 eta0 Re(eta_t)/|eta0 B + C|^2
+// for a dielectric substrate the wave propagates in (eta_t real), T = 0 into a conductor (as for
+// the bare conductor: its power is absorbed there) and under total internal reflection; the
+// absorptance of the coating is 1 - R - T. The media on either side enter with their real index.
+//
+// The decay a stack can put into its matrix is capped: the layers' |Im delta| add up to at most
+// 20 (cosh 20 ~ 2.4e8; the denominator's square ~ e^40 stays far from float's 3.4e38 for any
+// number of layers). Past that depth the wave has decayed by e^-20 in amplitude, so what lies
+// beyond changes r and T by terms of order e^-40 ~ 4e-18: below double's resolution of R and T.
+typedef struct {
+  refract_real re, im;
+} refract_cx;
+
+REFRACT_INLINE refract_cx cx_make(refract_real re, refract_real im) {
+  refract_cx z = {re, im};
+  return z;
+}
+
+REFRACT_INLINE refract_cx cx_mul(refract_cx a, refract_cx b) {
+  return cx_make(a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re);
+}
+
+REFRACT_INLINE refract_cx cx_div(refract_cx a, refract_cx b) {
+  refract_real d = b.re * b.re + b.im * b.im;
+  return cx_make(REFRACT_DIV(a.re * b.re + a.im * b.im, d), REFRACT_DIV(a.im * b.re - a.re * b.im, d));
+}
+
+REFRACT_INLINE refract_real cx_norm(refract_cx a) {
+  return a.re * a.re + a.im * a.im;
+}
+
+// g = sqrt(eps - beta) of eps = (n - i kappa)^2 on the decaying branch (Re g >= 0, Im g <= 0),
+// the smaller part from the product 2 Re Im = -2 n kappa so that neither cancels (as
+// formulas/conductor.cl's cosine); |g| floored at 1e-12 |n - i kappa| so that eta_p = eps/g stays
+// finite at a lossless layer's own critical angle (as the lossless path does).
+REFRACT_INLINE refract_cx film_root(refract_real n, refract_real kappa, refract_real beta,
+                                    refract_cx* eps) {
+  *eps = cx_make((n - kappa) * (n + kappa), REFRACT_R(-2) * n * kappa);
+  refract_real qr = eps->re - beta, qi = eps->im;
+  refract_real big = REFRACT_SQRT(REFRACT_R(0.5) * (REFRACT_SQRT(qr * qr + qi * qi) + fabs(qr)));
+  refract_real small = big > REFRACT_R(0) ? REFRACT_DIV(REFRACT_R(0.5) * fabs(qi), big) : REFRACT_R(0);
+  refract_real least = REFRACT_R(1e-12) * (n + kappa);
+  refract_cx g = qr >= REFRACT_R(0) ? cx_make(fmax(big, least), -small) : cx_make(small, -big);
+  if (qr < REFRACT_R(0) && big < least) g.im = -least;
+  return g;
+}
+
+// A layer's n and kappa (library convention, kappa >= 0) at lambda: from its conductor rows, or
+// its formula and extinction kappa_0 + kappa_per_nm lambda.
+REFRACT_INLINE void film_layer_index(__global const refract_real* layer,
+                                     __global const refract_real* table, refract_real lambda,
+                                     refract_real* n, refract_real* kappa) {
+  uint rows = (uint)layer[REFRACT_FILM_KAPPA + 2];
+  if (rows > 0) {
+    conductor_index(table + (uint)layer[REFRACT_FILM_KAPPA + 3], rows, lambda, n, kappa);
+  } else {
+    *n = index_from_formula(layer + 1, lambda);
+    *kappa = layer[REFRACT_FILM_KAPPA] + layer[REFRACT_FILM_KAPPA + 1] * lambda;
+  }
+}
+
+typedef struct {
+  refract_cx a, b, c, d;  // [[a, b], [c, d]]
+} refract_film_cmatrix;
+
+// M times the layer matrix [[co, l12], [l21, co]].
+REFRACT_INLINE refract_film_cmatrix film_cx_step(refract_film_cmatrix m, refract_cx co,
+                                                 refract_cx l12, refract_cx l21) {
+  refract_film_cmatrix p;
+  refract_cx x = cx_mul(m.a, co), y = cx_mul(m.b, l21);
+  p.a = cx_make(x.re + y.re, x.im + y.im);
+  x = cx_mul(m.a, l12), y = cx_mul(m.b, co);
+  p.b = cx_make(x.re + y.re, x.im + y.im);
+  x = cx_mul(m.c, co), y = cx_mul(m.d, l21);
+  p.c = cx_make(x.re + y.re, x.im + y.im);
+  x = cx_mul(m.c, l12), y = cx_mul(m.d, co);
+  p.d = cx_make(x.re + y.re, x.im + y.im);
+  return p;
+}
+
+// eta0 B - C and eta0 B + C of [B; C] = M [1; eta_t]: r's numerator and denominator.
+REFRACT_INLINE void film_cx_quotient(refract_film_cmatrix m, refract_real eta0, refract_cx etat,
+                                     refract_cx* num, refract_cx* den) {
+  refract_cx b = cx_mul(m.b, etat), c = cx_mul(m.d, etat);
+  b = cx_make(eta0 * (m.a.re + b.re), eta0 * (m.a.im + b.im));
+  c = cx_make(m.c.re + c.re, m.c.im + c.im);
+  *num = cx_make(b.re - c.re, b.im - c.im);
+  *den = cx_make(b.re + c.re, b.im + c.im);
+}
+
+REFRACT_INLINE refract_film ray_film_absorbing(refract_film_incidence v, refract_ray_effects fx,
+                                               __global const refract_real* table) {
+  refract_film f = film_none();
+  // From inside a conductor the ray is invalid (effects.cl, apply_conductor).
+  if (!(v.g0 > REFRACT_R(0)) || (fx.conductor && v.leaving)) return f;
+  refract_cx one = cx_make(REFRACT_R(1), REFRACT_R(0)), zero = cx_make(REFRACT_R(0), REFRACT_R(0));
+  refract_film_cmatrix ms = {one, zero, zero, one}, mp = ms;
+  refract_real room = REFRACT_R(20);  // the |Im delta| the stack may still add (the cap above)
+  for (uint k = 0; k < fx.film_layers; ++k) {
+    uint j = v.leaving ? fx.film_layers - 1 - k : k;
+    __global const refract_real* layer = table + fx.film_at + REFRACT_FILM_LAYER_VALUES * j;
+    refract_real nj, kj;
+    film_layer_index(layer, table, fx.lambda, &nj, &kj);
+    refract_cx eps, g = film_root(nj, kj, v.beta, &eps);
+    refract_real scale = REFRACT_DIV(REFRACT_TWO_PI * layer[0], fx.lambda);
+    refract_real dr = scale * g.re, di = fmax(scale * g.im, -room);
+    room += di;
+    refract_real c = cos(dr), sn = sin(dr), ch = cosh(di), sh = sinh(di);
+    // cos(dr + i di) and i sin(dr + i di).
+    refract_cx co = cx_make(c * ch, -sn * sh), isin = cx_make(-c * sh, sn * ch);
+    refract_cx isin_over_g = cx_div(isin, g), isin_g = cx_mul(isin, g);
+    ms = film_cx_step(ms, co, isin_over_g, isin_g);                              // eta = g
+    mp = film_cx_step(mp, co, cx_div(isin_g, eps), cx_mul(isin_over_g, eps));  // eta = eps/g
+  }
+  refract_real nt = fx.conductor ? fx.metal_n : v.nt, kt = fx.conductor ? fx.metal_k : REFRACT_R(0);
+  refract_cx eps_t, gt = film_root(nt, kt, v.beta, &eps_t);
+  refract_cx etat_p = cx_div(eps_t, gt);
+  refract_real eta0p = REFRACT_DIV(v.n0, v.cos_i);
+  refract_cx ns, ds, np, dp;
+  film_cx_quotient(ms, v.g0, gt, &ns, &ds);
+  film_cx_quotient(mp, eta0p, etat_p, &np, &dp);
+  refract_real ds2 = cx_norm(ds), dp2 = cx_norm(dp);
+  f.rs = REFRACT_DIV(cx_norm(ns), ds2);
+  f.rp = REFRACT_DIV(cx_norm(np), dp2);
+  // T only into a dielectric the wave propagates in (gt real there, as eta_p).
+  int through = !fx.conductor && v.nt * v.nt - v.beta > REFRACT_R(0);
+  f.ts = through ? REFRACT_DIV(REFRACT_R(4) * v.g0 * gt.re, ds2) : REFRACT_R(0);
+  f.tp = through ? REFRACT_DIV(REFRACT_R(4) * eta0p * etat_p.re, dp2) : REFRACT_R(0);
+  if (REFRACT_POLARISATION) {
+    refract_cx rs = cx_div(ns, ds), rp = cx_div(np, dp);
+    // Into the library's exp(i(k.r - wt)): the complex conjugates of r_s, r_p and T's
+    // power-weighted t_s* t_p = 4 n0 nt D_s conj(D_p)/(|D_s|^2 |D_p|^2) (the lossless path's);
+    // r_p into polarisation.cl's basis: negated.
+    f.rs_re = rs.re;
+    f.rs_im = -rs.im;
+    f.rp_re = -rp.re;
+    f.rp_im = rp.im;
+    refract_real w =
+        through ? REFRACT_DIV(REFRACT_R(4) * v.n0 * v.nt, ds2 * dp2) : REFRACT_R(0);
+    f.tx_re = w * (ds.re * dp.re + ds.im * dp.im);
+    f.tx_im = -w * (ds.im * dp.re - ds.re * dp.im);
+  }
+  return f;
+}
+
 // The coated interface's R and T (s, p) for one ray: I towards the surface, N into the outside
 // (eta1), indices as the ray sees them. Where no wave propagates in the far medium (TIR, grazing
 // incidence) R = 1 and T = 0, as for the bare interface.
@@ -172,18 +373,12 @@ REFRACT_INLINE void film_amplitude_evanescent(refract_film_matrix m, refract_rea
 REFRACT_INLINE refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refract_real eta1,
                              refract_real eta2, refract_ray_effects fx,
                              __global const refract_real* table) {
-  refract_film f = {REFRACT_R(1),  REFRACT_R(1), REFRACT_R(0),  REFRACT_R(0),
-                    REFRACT_R(-1), REFRACT_R(0), REFRACT_R(-1), REFRACT_R(0),
-                    REFRACT_R(0),  REFRACT_R(0)};
-  // The side from the exact sign of I·N, as trace_rays.cl decides it; the cosine from the
-  // normalised geometry where the formula takes I and N of any length.
-  int leaving = refract_dot3_positive_x1(i, n);
-  refract_real cos_i = REFRACT_ANY_LENGTH ? fabs(refract_incidence_of_x1(i, n).cos1)
-                                          : fabs(refract_dot3_x1(i, n));
-  cos_i = min(cos_i, REFRACT_R(1));
-  refract_real n0 = leaving ? eta2 : eta1, nt = leaving ? eta1 : eta2;
-  refract_real beta = n0 * n0 * ((REFRACT_R(1) - cos_i) * (REFRACT_R(1) + cos_i));
-  refract_real g0 = n0 * cos_i, gt2 = nt * nt - beta;
+  refract_film_incidence v = film_incidence(i, n, eta1, eta2);
+  if (REFRACT_FILM_ABSORBING) return ray_film_absorbing(v, fx, table);
+  refract_film f = film_none();
+  int leaving = v.leaving;
+  refract_real cos_i = v.cos_i, n0 = v.n0, nt = v.nt, beta = v.beta, g0 = v.g0;
+  refract_real gt2 = nt * nt - beta;
   if (!(g0 > REFRACT_R(0))) return f;
   // Under TIR only the amplitudes (for polarisation) need the layers.
   if (!REFRACT_POLARISATION) {

@@ -64,13 +64,17 @@ REFRACT_INLINE void REFRACT_FN(apply_absorption)(REFRACT_FN(ray_result) * o, ref
 // A thin-film coating (lanes `coated`, REFRACT_FILM): where the ray is refracted its
 // reflectances are those of the coated interface (effect_tables.cl, ray_film), and
 // transmittance_s/_p the power the coating lets through; a bare interface transmits 1 - R. No T
-// (TIR, a conductor, invalid input): transmittance 0 and the reflectances as they are. The
+// (TIR, a conductor, invalid input): transmittance 0. The reflectances there: a lossless coating
+// reflects everything a bare interface totally reflects (R = 1, kept as it is); with absorbing
+// layers or on a conductor (REFRACT_FILM_ABSORBING) the coating's R of every valid ray (the
+// layers absorb part of a totally reflected ray; the conductor's own R is the bare one). The
 // directions are the bare interface's (parallel layers do not change them).
 REFRACT_INLINE void REFRACT_FN(apply_film)(REFRACT_FN(ray_result) * o, refract_real_v rs,
                                    refract_real_v rp, refract_real_v ts, refract_real_v tp,
                                    refract_mask_v coated) {
   refract_mask_v refracted = o->status == (refract_mask_v)(0);
-  refract_mask_v use = refracted & coated;
+  refract_mask_v valid = o->status != (refract_mask_v)(2);
+  refract_mask_v use = (REFRACT_FILM_ABSORBING ? valid : refracted) & coated;
   o->reflectance_s = use ? rs : o->reflectance_s;
   o->reflectance_p = use ? rp : o->reflectance_p;
   o->reflectance = use ? REFRACT_R(0.5) * (rs + rp) : o->reflectance;

@@ -133,10 +133,12 @@ REFRACT_INLINE void REFRACT_FN(apply_polarisation)(REFRACT_FN(ray_result) * o, r
       refract_real_v m_rs_re, m_rs_im, m_rp_re, m_rp_im;
       REFRACT_FN(refract_fresnel_conductor_amplitudes)
       (cos_i, eta1, own.metal_n, own.metal_k, &m_rs_re, &m_rs_im, &m_rp_re, &m_rp_im);
-      ors_re = own.metal ? m_rs_re : ors_re;
-      ors_im = own.metal ? m_rs_im : ors_im;
-      orp_re = own.metal ? m_rp_re : orp_re;
-      orp_im = own.metal ? m_rp_im : orp_im;
+      // A coated conductor's are its coating's (ray_film, the metal as substrate).
+      refract_mask_v bare_metal = own.metal & ~own.coated;
+      ors_re = bare_metal ? m_rs_re : ors_re;
+      ors_im = bare_metal ? m_rs_im : ors_im;
+      orp_re = bare_metal ? m_rp_re : orp_re;
+      orp_im = bare_metal ? m_rp_im : orp_im;
     }
     refract_mask_v mine = own.metal | own.coated;
     refract_real_v ors2 = ors_re * ors_re + ors_im * ors_im,

@@ -40,7 +40,9 @@
 //   REFRACT_FRESNEL        the formula and the effects (trace_rays.cl)
 //   REFRACT_CONDUCTOR, REFRACT_ABSORPTION, REFRACT_FILM, REFRACT_EFFECT_WAVELENGTH  the interfaces' own
 //                          effects (effect_tables.cl, effects.cl: in the program only where one
-//                          of the first two is set)
+//                          of the first three is set)
+//   REFRACT_FILM_ABSORBING with REFRACT_FILM: the coatings' complex characteristic matrices
+//                          (absorbing layers, coated conductors; effect_tables.cl)
 //   REFRACT_POLARISATION   the Stokes vectors of R and T (polarisation.cl, in the program only
 //                          where it is set; here under #if, so a program without it has none of
 //                          its code)

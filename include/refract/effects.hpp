@@ -53,6 +53,9 @@ struct Effects {
   /// Thin-film coatings change an output listed (a reflectance), or transmittance_s/_p are
   /// listed: the characteristic-matrix R and T of each coated interface.
   bool film = false;
+  /// With film: some coated interface has an absorbing layer (a metal, a dielectric with
+  /// absorption) or a conductor inside: complex characteristic matrices (explained under "film").
+  bool film_absorbing = false;
   /// Some stokes_* output is listed: the Stokes vectors of R and T from each ray's incident
   /// Stokes vector (stokes_s0..s3), by the Mueller matrices of the bare dielectric interface.
   bool polarisation = false;

@@ -109,6 +109,9 @@ struct REFRACT_ENGINE_API KernelConfig {
   /// Thin-film coatings: the characteristic-matrix reflectance and transmittance (s, p) of
   /// coated interfaces, and transmittance_s/_p.
   bool film = false;
+  /// With film: complex characteristic matrices, for absorbing layers (metals, absorbing
+  /// dielectrics) and coatings on conductors; without it the lossless real form.
+  bool film_absorbing = false;
   /// Polarisation: the Stokes vectors of R and T (the stokes_reflected_*/stokes_transmitted_*
   /// outputs) from each ray's stokes_s0..s3 (kernels/polarisation.cl).
   bool polarisation = false;
@@ -234,6 +237,8 @@ struct EffectInputs {
   /// Thin-film coatings on some interfaces (their layers in the effect table), and the
   /// transmittance_s/_p outputs.
   bool film = false;
+  /// With film: some coating has an absorbing layer or a conductor inside (complex matrices).
+  bool film_absorbing = false;
   /// Polarisation: the Stokes vectors of R and T from the batch's stokes_s0..s3 (the
   /// stokes_reflected_* and stokes_transmitted_* outputs; bare dielectric interfaces).
   bool polarisation = false;

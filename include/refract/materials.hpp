@@ -82,6 +82,10 @@ struct Absorption {
   double alpha_per_mm(double lambda_nm) const {
     return per_mm + 4 * 3.14159265358979323846 * kappa / (lambda_nm * 1e-6);
   }
+  /// The extinction coefficient (imaginary part of the index) that gives alpha at lambda_nm:
+  /// kappa + per_mm lambda / (4 pi), lambda in mm; what a coating layer of this material has.
+  double kappa_per_nm() const { return per_mm * 1e-6 / (4 * 3.14159265358979323846); }
+  double kappa_at(double lambda_nm) const { return kappa + kappa_per_nm() * lambda_nm; }
   bool operator==(const Absorption&) const = default;
 };
 

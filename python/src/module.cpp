@@ -8,12 +8,14 @@
 // Conventions (include/refract/conventions.hpp): I points towards the surface; N points into
 // medium 1 (index eta1); eta = incident-side index / transmitted-side index; a ray with I·N > 0
 // leaves medium 2. Status 0 refracted, 1 TIR, 2 invalid input.
+#include <pybind11/complex.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <complex>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
@@ -775,6 +777,15 @@ PYBIND11_MODULE(_refract, m) {
       .def("index", &materials::Material::index, py::arg("wavelength_nm"),
            "The refractive index at a vacuum wavelength in nm (ArgumentError outside the "
            "material's range).")
+      .def(
+          "complex_index",
+          [](const materials::Material& x, double nm) {
+            const materials::ComplexIndex c = x.complex_index(nm);
+            return std::complex<double>(c.n, c.k);
+          },
+          py::arg("wavelength_nm"),
+          "A conductor's n + ik at a vacuum wavelength in nm, interpolated in its table as the "
+          "kernels do (ArgumentError for a dielectric or outside the table).")
       .def("is_constant", &materials::Material::is_constant)
       .def("valid_at", &materials::Material::valid_at, py::arg("wavelength_nm"))
       .def_property_readonly("range", &materials::Material::range_text)

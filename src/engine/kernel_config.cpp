@@ -52,6 +52,8 @@ void KernelConfig::check() const {
                             ? "KernelConfig::polarisation computes the stokes_reflected_* and "
                               "stokes_transmitted_* outputs: give at least one"
                             : "KernelConfig: the stokes_* outputs need polarisation");
+  if (film_absorbing && !film)
+    throw ArgumentError("KernelConfig::film_absorbing is a kind of film: it needs film");
   if (effect_wavelength && !conductor && !absorption && !film)
     throw ArgumentError(
         "KernelConfig::effect_wavelength reads the effect table, which only conductor and "
@@ -78,6 +80,7 @@ std::uint64_t KernelConfig::key() const {
   put(absorption ? 1 : 0, 1);
   put(effect_wavelength ? 1 : 0, 1);
   put(film ? 1 : 0, 1);
+  put(film_absorbing ? 1 : 0, 1);
   put(polarisation ? 1 : 0, 1);
   return k;
 }
@@ -109,6 +112,7 @@ std::string KernelConfig::build_options() const {
   o += flag("ABSORPTION", absorption);
   o += flag("EFFECT_WAVELENGTH", effect_wavelength);
   o += flag("FILM", film);
+  o += flag("FILM_ABSORBING", film_absorbing);
   o += flag("POLARISATION", polarisation);
   switch (precision) {
     case Precision::float_fast:

@@ -106,6 +106,7 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   c.absorption = fx.absorption;
   c.effect_wavelength = fx.effect_wavelength;
   c.film = fx.film;
+  c.film_absorbing = fx.film_absorbing;
   c.polarisation = fx.polarisation;
   if ((fx.conductor || fx.absorption || fx.film) && fx.effect_table() == nullptr)
     throw ArgumentError(

@@ -220,13 +220,23 @@ Explained analyse(const Scene& s) {
         }
   }
   // ---- Thin films: coatings change the reflectances and transmittances, not the directions ----
-  std::string film_why, coated;
+  std::string film_why, coated, absorbing_film;
   for (const auto& f : s.interfaces) {
     if (f.coating.empty()) continue;
-    std::string layers;
-    for (const auto& l : f.coating)
+    std::string layers, lossy;
+    for (const auto& l : f.coating) {
       layers += (layers.empty() ? "" : ", ") + l.material + " " + fmt(l.thickness_nm, 6) + " nm";
+      const mat::Material& m = s.material(l.material);
+      if (m.is_conductor() || m.absorption.any())
+        lossy += (lossy.empty() ? "" : ", ") + l.material +
+                 (m.is_conductor() ? " (a conductor)" : " (absorbing)");
+    }
+    if (s.material(f.inside).is_conductor())
+      lossy += (lossy.empty() ? "" : ", ") + ("on the conductor " + f.inside);
     coated += (coated.empty() ? "" : "; ") + ("interface '" + f.name + "': " + layers);
+    if (!lossy.empty())
+      absorbing_film +=
+          (absorbing_film.empty() ? "" : "; ") + ("interface '" + f.name + "': " + lossy);
   }
   // The outputs a coating changes: the reflectances and, through its amplitudes, the Stokes
   // vectors of R and T (polarisation.cl takes the coating's amplitudes from the film's pass).
@@ -249,6 +259,13 @@ Explained analyse(const Scene& s) {
         coated + ")";
   else
     film_why = "characteristic matrices (s, p) per ray and wavelength: " + coated;
+  // Complex matrices only where a coating absorbs: lossless ones keep the real form.
+  e.film_absorbing = e.film && !absorbing_film.empty();
+  if (e.film_absorbing)
+    film_why +=
+        "; complex matrices (index n + i kappa; absorptance 1 - R - T) for " + absorbing_film;
+  else if (e.film && !coated.empty())
+    film_why += "; every layer and substrate lossless: the real form of the matrices";
   if (e.film && !coated.empty() && s.wavelength_nm &&
       s.wavelength_nm->second > s.wavelength_nm->first) {
     // The phase 2 pi n d cos / lambda depends on every ray's wavelength.

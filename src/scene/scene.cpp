@@ -445,7 +445,8 @@ Scene finish(Scene s) {
                  "; the catalogue has: " + mat::catalogue_names());
     }
   }
-  // Coating layers: scene or catalogue dielectrics of finite thickness >= 0.
+  // Coating layers: scene or catalogue materials (dielectrics, absorbing ones, metals) of finite
+  // thickness >= 0.
   for (std::size_t i = 0; i < s.interfaces.size(); ++i) {
     const Interface& f = s.interfaces[i];
     for (std::size_t j = 0; j < f.coating.size(); ++j) {
@@ -467,21 +468,13 @@ Scene finish(Scene s) {
         r.fail(child(lp, "material"), "unknown material '" + l.material +
                                           "' (coating of interface '" + f.name +
                                           "'); the catalogue has: " + mat::catalogue_names());
-      if (m->is_conductor() || m->absorption.any())
-        r.fail(child(lp, "material"), "coating layers are lossless dielectrics; '" + l.material +
-                                          "' is " +
-                                          (m->is_conductor() ? "a conductor" : "absorbing"));
     }
   }
   s.materials.merge(used);
-  // Light arrives at a metal from the dielectric N points into: a conductor is an inside.
+  // Light arrives at a metal from the dielectric N points into: a conductor is an inside (a
+  // coated one the coating's substrate).
   for (std::size_t i = 0; i < s.interfaces.size(); ++i) {
     const Interface& f = s.interfaces[i];
-    if (!f.coating.empty() && s.materials.at(f.inside).is_conductor())
-      r.fail(child(child("/interfaces", i), "coating"),
-             "interface '" + f.name +
-                 "': coatings on a conductor are not supported (the "
-                 "characteristic matrices here take a dielectric substrate)");
     if (s.materials.at(f.outside).is_conductor())
       r.fail(child(child("/interfaces", i), "outside"),
              "material '" + f.outside + "' is a conductor (interface '" + f.name +
@@ -525,11 +518,18 @@ Scene finish(Scene s) {
       const mat::Material& m = s.materials.at(f.coating[j].material);
       const double lo = s.wavelength_nm ? s.wavelength_nm->first : mat::d_line_nm;
       const double hi = s.wavelength_nm ? s.wavelength_nm->second : mat::d_line_nm;
+      const std::string where =
+          " (layer " + std::to_string(j) + " of the coating of interface '" + f.name + "')";
+      const std::string lp = child(child(child(child("/interfaces", i), "coating"), j), "material");
       try {
         (void)mat::index_bounds(m, lo, hi);
       } catch (const ArgumentError& e) {
-        r.fail(child(child(child(child("/interfaces", i), "coating"), j), "material"), e.what());
+        r.fail(lp, e.what() + where);
       }
+      // An absorbing layer's extinction grows with the wavelength (alpha lambda / (4 pi)).
+      if (const double kappa = m.absorption.kappa_at(hi); !std::isfinite(kappa))
+        r.fail(lp, "material '" + m.name + "': its extinction kappa is " + number(kappa) + " at " +
+                       number(hi) + " nm; a layer's index n + i kappa must be finite" + where);
     }
     for (const auto& [field, ref] : sides_of(f)) {
       const mat::Material& m = s.materials.at(*ref);

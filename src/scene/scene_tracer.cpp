@@ -58,6 +58,7 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   effects_.absorption = fx.absorption;
   effects_.effect_wavelength = fx.effect_wavelength;
   effects_.film = fx.film;
+  effects_.film_absorbing = fx.film_absorbing;
   effects_.polarisation = fx.polarisation;
 
   // The indices: one pair as arguments, a constant pair per interface, or per-ray dispersion
@@ -107,15 +108,39 @@ std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_waveleng
     };
     absorption(scene_.material(i.outside), record + 2, record + 3);
     if (!i.coating.empty()) {
-      // Layers from the outside in: thickness, then the index as a formula (a constant at one
-      // wavelength), as kernels/effect_tables.cl reads them.
+      // Layers from the outside in, as kernels/effect_tables.cl reads them: thickness; n as a
+      // formula; kappa = kappa_0 + kappa_per_nm lambda (alpha lambda / (4 pi), lambda in mm, is
+      // the extinction that gives alpha); a metal's rows (where and how many). At one
+      // wavelength: a constant n and kappa.
       t[kEffectHeader + kEffectRecord * k + 6] = static_cast<double>(i.coating.size());
       t[kEffectHeader + kEffectRecord * k + 7] = static_cast<double>(t.size());
+      std::vector<std::pair<std::size_t, const materials::Material*>> rows;  // metals' row slots
       for (const scene::Layer& l : i.coating) {
         const materials::Material& m = scene_.material(l.material);
         t.push_back(l.thickness_nm);
-        scene::append_formula(
-            t, per_wavelength ? m.formula : materials::constant("", m.index(fixed_nm)).formula);
+        const bool tabulated = m.is_conductor() && per_wavelength && !m.is_constant();
+        materials::DispersionFormula formula = materials::constant("", 1.0).formula;
+        double kappa = 0, kappa_per_nm = 0;
+        if (m.is_conductor()) {
+          if (!tabulated) {
+            const materials::ComplexIndex c = m.complex_index(fixed_nm);
+            formula = materials::constant("", c.n).formula;
+            kappa = c.k;
+          }
+        } else {
+          formula = per_wavelength ? m.formula : materials::constant("", m.index(fixed_nm)).formula;
+          kappa = per_wavelength ? m.absorption.kappa : m.absorption.kappa_at(fixed_nm);
+          kappa_per_nm = per_wavelength ? m.absorption.kappa_per_nm() : 0;
+        }
+        scene::append_formula(t, formula);
+        t.insert(t.end(), {kappa, kappa_per_nm, 0.0, 0.0});
+        if (tabulated) rows.emplace_back(t.size() - 2, &m);
+      }
+      for (const auto& [slot, m] : rows) {
+        t[slot] = static_cast<double>(m->nk_nm.size());
+        t[slot + 1] = static_cast<double>(t.size());
+        for (const std::vector<double>* column : {&m->nk_nm, &m->nk_n, &m->nk_k})
+          t.insert(t.end(), column->begin(), column->end());
       }
       record = &t[kEffectHeader + kEffectRecord * k];
     }

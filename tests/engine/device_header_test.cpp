@@ -311,7 +311,7 @@ TEST(DeviceHeader, BuildsWithoutWarnings) {
       c.precision = p;
       c.rays_per_item = 16;
       c.fresnel = FresnelModel::exact;
-      c.conductor = c.absorption = c.film = c.polarisation = true;
+      c.conductor = c.absorption = c.film = c.film_absorbing = c.polarisation = true;
       c.outputs = Outputs::all();
       no_warnings(batch_program_source(c), c.build_options(),
                   std::string(to_string(m)) + " " + std::string(to_string(p)) + ", 16 rays");
