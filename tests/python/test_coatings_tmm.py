@@ -297,3 +297,13 @@ def test_absorbing_coatings_match_tmm(engine, stack, precision):
     bound_rt, bound_stokes = MEASURED[stack][2:] if precision == "double" else MEASURED[stack][:2]
     assert worst_rt <= 2 * bound_rt, (stack, precision, worst_rt)
     assert worst_stokes <= 2 * bound_stokes, (stack, precision, worst_stokes)
+
+
+def test_a_bad_absorbing_layer_is_an_argument_error():
+    """A metal layer outside its table's wavelengths: refract.ArgumentError naming the layer and
+    its interface (the CLI exits 2 with the same message)."""
+    scene = absorbing_scene(1.0, 1.52, [("silver", 15.0)])
+    scene["rays"]["wavelength_nm"] = [300.0, 700.0]
+    with pytest.raises(refract.ArgumentError, match=r"/interfaces/0/coating/0/material: material "
+                       r"'silver'.*\(layer 0 of the coating of interface 'c'\)"):
+        refract.Scene(scene)

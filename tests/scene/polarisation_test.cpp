@@ -287,6 +287,7 @@ AmplitudesOf conductor(LD n1, LD n, LD k) {
 
 struct FilmLayer {
   LD n, nm;
+  LD kappa = 0;  // the library's n + i kappa: kappa > 0 absorbs
 };
 /// Outside (index 1.5) | a 1.2 layer (80 nm) | a 2.1 layer (60 nm) | inside 1.7: from outside,
 /// past 46.8 degrees the 1.2 layer is evanescent and the light tunnels through it (frustrated
@@ -321,22 +322,24 @@ scene::Scene coated_scene(const std::vector<FilmLayer>& layers, bool with_reflec
 /// medium's field and its q-weighted difference at the boundary and P_j = e^{i k0 g_j d_j}; then
 /// r = B_0/A_0 and t = 1/A_0. The H amplitude's r and t are polarisation.cl's r_p and, times
 /// n0/nt, its t_p (a bare interface gives the Fresnel amplitudes of `dielectric`). At the d line,
-/// where the scene is evaluated.
-AmplitudesOf film(const std::vector<FilmLayer>& layers) {
+/// where the scene is evaluated. Layers and the inside may have a complex index n + i kappa
+/// (kappa >= 0: then n^2 - beta has a positive imaginary part and the principal root g has
+/// Im g > 0, the wave decaying as e^{i k0 g z}); a complex inside is a conductor: no T.
+AmplitudesOf film(const std::vector<FilmLayer>& layers, LD n_out = kFilmOut, C n_in = kFilmIn) {
   return [=](LD ci, LD, C, bool leaving) {
-    const LD n0 = leaving ? kFilmIn : kFilmOut, nt = leaving ? kFilmOut : kFilmIn;
-    const LD beta = n0 * n0 * (1 - ci * ci), k0 = 2 * kPi / LD(materials::d_line_nm);
+    const C n0 = leaving ? n_in : C(n_out), nt = leaving ? C(n_out) : n_in;
+    const LD beta = (n0 * n0).real() * (1 - ci * ci), k0 = 2 * kPi / LD(materials::d_line_nm);
     const C i1(0, 1);
-    auto g_of = [&](LD n) { return std::sqrt(C(n * n - beta)); };  // Im >= 0
+    auto g_of = [&](C n) { return std::sqrt(n * n - beta); };  // Im >= 0
     C r[2], t[2];
     for (int p = 0; p < 2; ++p) {
-      auto q_of = [&](LD n) { return p ? g_of(n) / (n * n) : g_of(n); };
+      auto q_of = [&](C n) { return p ? g_of(n) / (n * n) : g_of(n); };
       C a = 1, b = 0, q_next = q_of(nt);  // the substrate: the transmitted wave alone
       for (std::size_t k = layers.size(); k-- > 0;) {
         // From the inside out in the order the ray meets the layers.
         const FilmLayer& l = layers[leaving ? layers.size() - 1 - k : k];
-        const C f = a + b, g = q_next * (a - b), q = q_of(l.n);
-        const C phase = std::exp(i1 * k0 * g_of(l.n) * LD(l.nm));
+        const C f = a + b, g = q_next * (a - b), q = q_of(C(l.n, l.kappa));
+        const C phase = std::exp(i1 * k0 * g_of(C(l.n, l.kappa)) * LD(l.nm));
         a = (f + g / q) / (LD(2) * phase);
         b = phase * (f - g / q) / LD(2);
         q_next = q;
@@ -348,13 +351,59 @@ AmplitudesOf film(const std::vector<FilmLayer>& layers) {
     }
     Amplitudes amp{r[0], r[1], 0, 0};
     const C gt = g_of(nt);
-    if (gt.imag() == 0 && gt.real() > 0) {
+    if (nt.imag() == 0 && gt.imag() == 0 && gt.real() > 0) {
       amp.ts = t[0];
       amp.tp = t[1] * (n0 / nt);
-      amp.power = gt.real() / (n0 * ci);
+      amp.power = gt.real() / (n0.real() * ci);
     }
     return amp;
   };
+}
+
+/// The catalogue's metals at the d line, where scenes without wavelengths evaluate them.
+materials::ComplexIndex catalogue_index(const char* name) {
+  return materials::from_catalogue(name).complex_index(materials::d_line_nm);
+}
+
+scene::Builder& with_stokes(scene::Builder& b) {
+  for (const auto& row : output_table)
+    if (std::string_view(row.name).starts_with("stokes_")) b.output(std::string(row.name));
+  return b;
+}
+
+/// Outside 1.5 | 1.2 (80 nm) | the catalogue's silver (15 nm) | 2.1 + 0.2i (60 nm, a dielectric
+/// with kappa) | inside 1.7: a metal beam splitter with an absorbing dielectric, whose 1.2 layer
+/// turns evanescent from the outside past 53.1 degrees (frustrated TIR through the metal);
+/// from inside, past 61.9 degrees, the outside is evanescent (attenuated total reflection).
+std::vector<FilmLayer> lossy_layers() {
+  const materials::ComplexIndex ag = catalogue_index("silver");
+  return {{1.2, 80}, {ag.n, 15, ag.k}, {2.1, 60, 0.2}};
+}
+scene::Scene lossy_scene() {
+  materials::Material absorbing = materials::constant("absorbing", 2.1);
+  absorbing.absorption.kappa = 0.2;
+  scene::Builder b("coated, absorbing");
+  b.material("outside", kFilmOut)
+      .material("inside", kFilmIn)
+      .material("low", 1.2)
+      .material("absorbing", absorbing)
+      .interface(
+          "coated", "outside", "inside",
+          {scene::Layer{"low", 80}, scene::Layer{"silver", 15}, scene::Layer{"absorbing", 60}})
+      .output("status")
+      .output("reflectance");
+  return with_stokes(b).build();
+}
+
+/// Vacuum | 1.38 (100 nm, MgF2-like) | the catalogue's aluminium: a protected mirror.
+const std::vector<FilmLayer> kProtection = {{1.38, 100}};
+scene::Scene protected_mirror_scene() {
+  scene::Builder b("protected aluminium");
+  b.material("mgf2", 1.38)
+      .interface("mirror", "vacuum", "aluminium", {scene::Layer{"mgf2", 100}})
+      .output("status")
+      .output("reflectance");
+  return with_stokes(b).build();
 }
 
 /// A test name from the tier's name (float-fast -> float_fast).
@@ -378,6 +427,8 @@ struct Deviations {
   double jones = 0;                    // max |S_kernel - S_jones| / S0_in
   double dop = -1;                     // max degree of polarisation - 1
   double energy = 0;                   // max |S0(R) + S0(T) - S0_in| / S0_in (lossless interfaces)
+  double gain = -1;                    // max (S0(R) + S0(T) - S0_in) / S0_in (every interface)
+  double absorbed = 1;                 // min 1 - (S0(R) + S0(T)) / S0_in (every interface)
   double unpolarised_reflectance = 0;  // max |S0(R) - reflectance| for unpolarised light
   int no_t = 0, invalid = 0;           // rays of status 1, of status 2
 };
@@ -418,8 +469,10 @@ Deviations compare_with_jones(const Traced& t, const Sample& s, LD eta1, LD eta2
                       dop_excess([&](int c) { return double(t.t(c)[k]); })});
     // A lossless interface: S0 of R and of T add up to S0 in; R's S0 is the unpolarised
     // reflectance for unpolarised light.
-    if (lossless)
-      w.energy = std::max(w.energy, std::abs(double(t.r(0)[k]) + double(t.t(0)[k]) - s0) / s0);
+    const double out = double(t.r(0)[k]) + double(t.t(0)[k]);
+    if (lossless) w.energy = std::max(w.energy, std::abs(out - s0) / s0);
+    w.gain = std::max(w.gain, (out - s0) / s0);
+    w.absorbed = std::min(w.absorbed, 1 - out / s0);
     if (s.unpolarised[k] && !t.values.reflectance.empty())
       w.unpolarised_reflectance = std::max(
           w.unpolarised_reflectance, std::abs(double(t.r(0)[k]) - double(t.values.reflectance[k])));
@@ -524,10 +577,12 @@ void expect_same(const std::vector<Real>& a, const std::vector<Real>& b, const c
 TEST(Polarisation, SpecialisedKernelIsBitIdenticalToEverythingOn) {
   const Sample s = sample(test_seed(16));
   // A bare dielectric (whose arithmetic the everything-on kernel must keep bit for bit), a
-  // conductor and a coated interface (whose amplitudes replace the dielectric's lane by lane).
+  // conductor and coated interfaces, lossless, absorbing and on a conductor (whose amplitudes
+  // replace the dielectric's lane by lane).
   // The dielectric in every tier and width; the others in float x16 (its tail is one-ray
   // code: 3602 rays) and double x1, which between them run every path.
-  for (const scene::Scene& sc : {glass_scene(false), gold_scene(), coated_scene(kThick)})
+  for (const scene::Scene& sc : {glass_scene(false), gold_scene(), coated_scene(kThick),
+                                 lossy_scene(), protected_mirror_scene()})
     for (Precision p : {Precision::float32, Precision::float64})
       for (int lanes : {1, 16}) {
         if (needs_fp64(p) && !engine().device().fp64) continue;
@@ -571,6 +626,7 @@ struct EffectTier {
   Precision precision;
   double conductor_error, coated_error;  // max |S_kernel - S_jones| / S0_in achieved
   double dop_excess, energy_error;
+  double absorbing_error, coated_metal_error;  // the same for the absorbing coatings
 };
 class PolarisationEffectTiers : public ::testing::TestWithParam<EffectTier> {};
 
@@ -604,6 +660,44 @@ TEST_P(PolarisationEffectTiers, CoatingMatchesJonesCalculusAndIsLossless) {
   record(w);
 }
 
+// Complex indices: the silver beam splitter with an absorbing dielectric (rays from both sides)
+// and a protected aluminium mirror (rays from the outside reflected, status 1, no T; from inside
+// the metal invalid), against the boundary conditions with complex g. Light is only lost: S0(R)
+// + S0(T) < S0(in) for every ray (near grazing incidence by as little as 0.1 %).
+TEST_P(PolarisationEffectTiers, AbsorbingCoatingMatchesJonesCalculus) {
+  const EffectTier tier = GetParam();
+  if (needs_fp64(tier.precision) && !engine().device().fp64) GTEST_SKIP() << "no fp64";
+  const Deviations w = trace_and_compare(lossy_scene(), tier.precision, sample(test_seed(1620)),
+                                         kFilmOut, kFilmIn, film(lossy_layers()), false);
+  EXPECT_GT(w.no_t, 500) << "the sample must reach past the critical angle from inside";
+  EXPECT_EQ(w.invalid, 0);
+  EXPECT_LE(w.jones, tier.absorbing_error);
+  EXPECT_LE(w.dop, tier.absorbing_error);
+  EXPECT_GT(w.absorbed, 0) << "a coating with absorbing layers only loses light";
+  EXPECT_LE(w.unpolarised_reflectance, tier.absorbing_error);
+  record(w);
+  std::printf("absorbing coating, %s: jones %.3g, dop - 1 %.3g, least absorbed %.3g\n",
+              std::string(to_string(tier.precision)).c_str(), w.jones, w.dop, w.absorbed);
+}
+
+TEST_P(PolarisationEffectTiers, CoatedConductorMatchesJonesCalculus) {
+  const EffectTier tier = GetParam();
+  if (needs_fp64(tier.precision) && !engine().device().fp64) GTEST_SKIP() << "no fp64";
+  const materials::ComplexIndex al = catalogue_index("aluminium");
+  const Deviations w =
+      trace_and_compare(protected_mirror_scene(), tier.precision, sample(test_seed(1621)), 1, 1,
+                        film(kProtection, 1, C(al.n, al.k)), false);
+  EXPECT_EQ(w.no_t, 1800);
+  EXPECT_EQ(w.invalid, 1802);
+  EXPECT_LE(w.jones, tier.coated_metal_error);
+  EXPECT_LE(w.dop, tier.coated_metal_error);
+  EXPECT_GT(w.absorbed, 0) << "the metal absorbs what it does not reflect";
+  EXPECT_LE(w.unpolarised_reflectance, tier.coated_metal_error);
+  record(w);
+  std::printf("coated conductor, %s: jones %.3g, dop - 1 %.3g, least absorbed %.3g\n",
+              std::string(to_string(tier.precision)).c_str(), w.jones, w.dop, w.absorbed);
+}
+
 // The coating acts on the Stokes outputs whether or not a reflectance is listed beside them: the
 // film's amplitudes are switched on by any output a coating changes.
 TEST(Polarisation, CoatedStokesDoNotDependOnWhetherAReflectanceIsListed) {
@@ -629,16 +723,19 @@ TEST(Polarisation, CoatedStokesDoNotDependOnWhetherAReflectanceIsListed) {
   EXPECT_GT(checked, 0u) << "the sample holds unpolarised rays";
 }
 
-INSTANTIATE_TEST_SUITE_P(Polarisation, PolarisationEffectTiers,
-                         // Measured (seeds 1617, 1618): float 6.7e-7 (gold) and 7.95e-6 (the
-                         // coating, against the boundary-condition reference `film`; near the
-                         // critical angles, as for the bare interface) against Jones calculus,
-                         // degree of polarisation 1 + 7.5e-7, energy 3.7e-7; double 2.2e-15 and
-                         // 1.29e-14, 1 + 1.1e-15, 6.8e-16.
-                         ::testing::Values(EffectTier{Precision::float32, 1e-6, 8.8e-6, 1e-6, 5e-7},
-                                           EffectTier{Precision::float64, 3e-15, 2e-14, 2e-15,
-                                                      1e-15}),
-                         tier_name<EffectTier>);
+INSTANTIATE_TEST_SUITE_P(
+    Polarisation, PolarisationEffectTiers,
+    // Measured (seeds 1617, 1618): float 6.7e-7 (gold) and 7.95e-6 (the
+    // coating, against the boundary-condition reference `film`; near the
+    // critical angles, as for the bare interface) against Jones calculus,
+    // degree of polarisation 1 + 7.5e-7, energy 3.7e-7; double 2.2e-15 and
+    // 1.29e-14, 1 + 1.1e-15, 6.8e-16.
+    // Absorbing (seeds 1620, 1621): float 1.83e-6 (the splitter, degree of
+    // polarisation 1 + 1.11e-6) and 1.01e-6 (protected aluminium); double
+    // 7.23e-15 (1 + 3.8e-15) and 1.44e-15.
+    ::testing::Values(EffectTier{Precision::float32, 1e-6, 8.8e-6, 1e-6, 5e-7, 3.7e-6, 2e-6},
+                      EffectTier{Precision::float64, 3e-15, 2e-14, 2e-15, 1e-15, 1.5e-14, 3e-15}),
+    tier_name<EffectTier>);
 
 TEST(Polarisation, ConductorAtNormalIncidence) {
   // R = ((n - n1)^2 + k^2)/((n + n1)^2 + k^2) for every state; r_p = -r_s in this basis, so a

@@ -8,6 +8,7 @@
 // interface's `outside` (the dielectric light meets a conductor from).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <bit>
 #include <cmath>
 #include <complex>
@@ -745,6 +746,188 @@ TEST(ThinFilm, LayersThicknessesAndPolesAreBounded) {
                       "600 nm"),
             std::string::npos)
       << error(layer_pole);
+}
+
+// ---- Absorbing layers and coatings on conductors ----
+
+using CL = std::complex<LD>;
+
+/// R_s, R_p, T_s, T_p of one layer of index n1 (n + i kappa, kappa >= 0 absorbs) and thickness d
+/// between a dielectric n0 and a substrate n2 (complex: a conductor, T = 0) at cos theta0 = ci,
+/// by Airy's sum of the multiple reflections (Born & Wolf sec. 1.6.4), in complex long double:
+/// with g_j = sqrt(n_j^2 - n0^2 sin^2 theta0) (the principal root, Im g >= 0: the wave decays as
+/// e^{i k0 g z}) and q_j = g_j for s, g_j/n_j^2 for p (the amplitude of E_y, of H_y), the
+/// boundary coefficients r_ij = (q_i - q_j)/(q_i + q_j), t_ij = 2 q_i/(q_i + q_j) and
+///   r = (r01 + r12 e^{2ib})/(1 + r01 r12 e^{2ib}),  t = t01 t12 e^{ib}/(1 + r01 r12 e^{2ib}),
+/// b = k0 d g1; R = |r|^2, T = Re(q2)/q0 |t|^2 (the normal power flux is Re(q) |amplitude|^2).
+std::array<LD, 4> airy(LD n0, CL n1, LD d, CL n2, LD ci, LD lambda_nm) {
+  const LD beta = n0 * n0 * (1 - ci * ci), k0 = 2 * std::numbers::pi_v<LD> / lambda_nm;
+  auto g = [&](CL n) { return std::sqrt(n * n - beta); };
+  std::array<LD, 4> out{};
+  for (int p = 0; p < 2; ++p) {
+    auto q = [&](CL n) { return p ? g(n) / (n * n) : g(n); };
+    const CL q0 = q(n0), q1 = q(n1), q2 = q(n2);
+    const CL r01 = (q0 - q1) / (q0 + q1), r12 = (q1 - q2) / (q1 + q2);
+    const CL t01 = LD(2) * q0 / (q0 + q1), t12 = LD(2) * q1 / (q1 + q2);
+    const CL e = std::exp(CL(0, 1) * k0 * d * g(n1));
+    const CL den = LD(1) + r01 * r12 * e * e;
+    out[p] = std::norm((r01 + r12 * e * e) / den);
+    out[2 + p] = n2.imag() == 0 && g(n2).imag() == 0
+                     ? (q2.real() / q0.real()) * std::norm(t01 * t12 * e / den)
+                     : 0;
+  }
+  return out;
+}
+
+/// The largest |x - x_airy| of R_s, R_p, T_s, T_p (fractions of the incident power) over rays
+/// from the outside at 0 .. 89.5 degrees and 450-700 nm, through `in` (outside n0 | layer
+/// `layer` of thickness d | the scene's inside, index n2 at each wavelength).
+template <class N1, class N2>
+double worst_against_airy(const scene::Scene& sc, Precision p, LD n0, N1 n1, LD d, N2 n2,
+                          bool metal) {
+  TraceOptions options;
+  options.precision = p;
+  SceneTracer tracer(engine(), sc, options);
+  EXPECT_TRUE(tracer.config().film_absorbing);
+  Fan f;
+  for (int k = 0; k <= 179; ++k) f.add(k * 0.5, false, 450 + 250 * (k / 179.0));
+  // From the inside too: through the dielectric back out; out of the metal, invalid input.
+  for (int k = 0; k <= 179; k += 7) f.add(k * 0.5, true, 450 + 250 * (k / 179.0));
+  double worst = 0;
+  auto check = [&](const auto& t) {
+    using Real = std::decay_t<decltype(t.rs[0])>;
+    for (std::size_t r = 0; r < f.size(); ++r) {
+      const bool leaving = f.incident[3 * r + 2] > 0;
+      const LD nm = Real(f.wavelength[r]), ci = std::abs(LD(Real(f.incident[3 * r + 2])));
+      if (metal && leaving) {
+        // From inside a conductor: invalid, as for the bare conductor (status 2, all 0).
+        EXPECT_EQ(t.status[r], 2) << "ray " << r;
+        EXPECT_EQ(t.rs[r], 0);
+        EXPECT_EQ(t.transmittance_s[r], 0);
+        continue;
+      }
+      const CL a = n1(nm), b = n2(nm);
+      // Status 1 on a conductor, and under total internal reflection (attenuated by the layer).
+      const LD from = leaving ? b.real() : n0, to = leaving ? n0 : b.real();
+      const bool tir = from * from * (1 - ci * ci) > to * to;
+      EXPECT_EQ(t.status[r], metal || tir ? 1 : 0) << "ray " << r;
+      const std::array<LD, 4> x =
+          leaving ? airy(b.real(), a, d, CL(n0), ci, nm) : airy(n0, a, d, b, ci, nm);
+      const std::array<double, 4> got = {double(t.rs[r]), double(t.rp[r]),
+                                         double(t.transmittance_s[r]),
+                                         double(t.transmittance_p[r])};
+      for (int c = 0; c < 4; ++c) worst = std::max(worst, std::abs(got[c] - double(x[c])));
+      worst = std::max(worst, std::abs(double(t.reflectance[r]) - double(x[0] + x[1]) / 2));
+    }
+  };
+  if (stores_double(p))
+    check(trace<double>(tracer, f));
+  else
+    check(trace<float>(tracer, f));
+  return worst;
+}
+
+scene::Scene absorbing_coated(const std::string& out, const std::string& in,
+                              const std::vector<scene::Layer>& coating,
+                              std::vector<std::pair<std::string, mat::Material>> materials) {
+  scene::Builder b("absorbing coating");
+  for (auto& [name, m] : materials) b.material(name, std::move(m));
+  return b.interface("coated", out, in, coating)
+      .wavelength_nm(450, 700)
+      .output("status")
+      .output("reflectance")
+      .output("reflectance_s")
+      .output("reflectance_p")
+      .output("transmittance_s")
+      .output("transmittance_p")
+      .build();
+}
+
+CL catalogue_nk(const char* name, LD nm) {
+  const mat::ComplexIndex c = mat::from_catalogue(name).complex_index(double(nm));
+  return {c.n, c.k};
+}
+
+// A 15 nm silver beam splitter between glasses (the catalogue's n, k interpolated per ray), a
+// dielectric layer with kappa = 0.3 on glass, and aluminium under 100 nm of MgF2 (1.38): R and
+// T of each polarisation against Airy's closed form, float and double.
+TEST(ThinFilm, AbsorbingLayersAndCoatedConductorsMatchAirysFormula) {
+  mat::Material kappa = mat::constant("k", 2.0);
+  kappa.absorption.kappa = 0.3;
+  const scene::Scene splitter = absorbing_coated("glass", "glass", {{"silver", 15}},
+                                                 {{"glass", mat::constant("glass", 1.52)}});
+  const scene::Scene absorbing = absorbing_coated(
+      "vacuum", "glass", {{"k", 80}}, {{"glass", mat::constant("glass", 1.52)}, {"k", kappa}});
+  const scene::Scene mirror = absorbing_coated("vacuum", "aluminium", {{"mgf2", 100}},
+                                               {{"mgf2", mat::constant("m", 1.38)}});
+  auto silver = [](LD nm) { return catalogue_nk("silver", nm); };
+  auto aluminium = [](LD nm) { return catalogue_nk("aluminium", nm); };
+  auto glass = [](LD) { return CL(1.52); };
+  for (Precision p : {Precision::float32, Precision::float64}) {
+    if (needs_fp64(p) && !engine().device().fp64) continue;
+    const double a = worst_against_airy(splitter, p, 1.52, silver, 15, glass, false);
+    const double b = worst_against_airy(
+        absorbing, p, 1, [](LD) { return CL(2.0, 0.3); }, 80, glass, false);
+    const double c = worst_against_airy(
+        mirror, p, 1, [](LD) { return CL(1.38); }, 100, aluminium, true);
+    const std::string tier(to_string(p));
+    std::printf("Airy, %s: splitter %.3g, kappa layer %.3g, protected aluminium %.3g\n",
+                tier.c_str(), a, b, c);
+    RecordProperty("splitter_" + tier, scientific(a));
+    RecordProperty("kappa_layer_" + tier, scientific(b));
+    RecordProperty("protected_aluminium_" + tier, scientific(c));
+    // Measured: float 3.6e-6 (the splitter, near grazing incidence, where float's cos theta
+    // carries eps/cos of relative error), 2.42e-7, 3.01e-7; double 4.22e-15, 5.55e-16, 4.44e-16.
+    const bool dbl = p == Precision::float64;
+    EXPECT_LE(a, dbl ? 8.5e-15 : 7.2e-6) << tier;
+    EXPECT_LE(b, dbl ? 1.1e-15 : 5e-7) << tier;
+    EXPECT_LE(c, dbl ? 9e-16 : 6e-7) << tier;
+  }
+}
+
+// Metals and absorbing dielectrics are layers, and a conductor may be coated; a layer must still
+// be valid, with a finite n + i kappa, over the rays' wavelengths, and the error names the layer
+// and its interface.
+TEST(ThinFilm, AbsorbingLayersAndCoatedConductorsAreAcceptedAndBounded) {
+  auto scene = [](const std::string& inside, const std::string& layers,
+                  const std::string& nm = "[450, 700]") {
+    return R"({"materials": {"glass": 1.5, "k": {"index": 2.0, "absorption": {"kappa": 0.3}},
+                             "a": {"index": 1.8, "absorption": {"per_mm": 1e308}},
+                             "nk": {"conductor": {"n": 0.2, "k": 3.4}}},
+               "interfaces": [{"name": "mirror", "outside": "glass", "inside": ")" +
+           inside + R"(", "coating": [)" + layers + R"(]}],
+               "rays": {"wavelength_nm": )" +
+           nm + R"(}, "outputs": ["reflectance"]})";
+  };
+  const std::string silver = R"({"material": "silver", "thickness_nm": 15})";
+  const std::string mgf2 = R"({"material": "glass", "thickness_nm": 100})";
+  EXPECT_EQ(error(scene("glass", silver)), "no error");
+  EXPECT_EQ(error(scene("glass", R"({"material": "k", "thickness_nm": 50}, )" + silver)),
+            "no error");
+  EXPECT_EQ(error(scene("aluminium", mgf2)), "no error");
+  EXPECT_EQ(error(scene("nk", R"({"material": "nk", "thickness_nm": 5})")), "no error");
+  // The catalogue's silver is tabulated over 354.2-821.1 nm.
+  EXPECT_NE(error(scene("glass", mgf2 + ", " + silver, "[300, 700]"))
+                .find("bad.json: /interfaces/0/coating/1/material: material 'silver': wavelength "
+                      "300 nm is outside its validity range"),
+            std::string::npos)
+      << error(scene("glass", mgf2 + ", " + silver, "[300, 700]"));
+  EXPECT_NE(error(scene("glass", silver, "[300, 700]"))
+                .find("(layer 0 of the coating of interface 'mirror')"),
+            std::string::npos);
+  // alpha = 1e308/mm gives kappa = alpha lambda/(4 pi) beyond double at 1e10 nm.
+  EXPECT_EQ(error(scene("glass", R"({"material": "a", "thickness_nm": 5})", "[400, 1e10]")),
+            "bad.json: /interfaces/0/coating/0/material: material 'a': its extinction kappa is inf "
+            "at 1e+10 nm; a layer's index n + i kappa must be finite (layer 0 of the coating of "
+            "interface 'mirror')");
+  const effects::Explained x = effects::analyse(scene::parse_text(scene("aluminium", mgf2), "s"));
+  EXPECT_TRUE(x.effects.film && x.effects.film_absorbing && x.effects.conductor);
+  EXPECT_NE(x.reason("film").find("complex matrices"), std::string::npos) << x.reason("film");
+  EXPECT_NE(x.reason("film").find("on the conductor aluminium"), std::string::npos);
+  const effects::Explained lossless =
+      effects::analyse(scene::parse_text(scene("glass", mgf2), "s"));
+  EXPECT_TRUE(lossless.effects.film);
+  EXPECT_FALSE(lossless.effects.film_absorbing) << "lossless coatings keep the real form";
 }
 
 TEST(ThinFilm, ExplainSaysWhy) {
