@@ -664,6 +664,16 @@ TEST_P(PolarisationEffectTiers, CoatingMatchesJonesCalculusAndIsLossless) {
 // and a protected aluminium mirror (rays from the outside reflected, status 1, no T; from inside
 // the metal invalid), against the boundary conditions with complex g. Light is only lost: S0(R)
 // + S0(T) < S0(in) for every ray (near grazing incidence by as little as 0.1 %).
+void expect_absorbing(const Deviations& w, double bound, Precision p, const char* what) {
+  EXPECT_LE(w.jones, bound);
+  EXPECT_LE(w.dop, bound);
+  EXPECT_GT(w.absorbed, 0) << what << " only loses light";
+  EXPECT_LE(w.unpolarised_reflectance, bound);
+  record(w);
+  std::printf("%s, %s: jones %.3g, dop - 1 %.3g, least absorbed %.3g\n", what,
+              std::string(to_string(p)).c_str(), w.jones, w.dop, w.absorbed);
+}
+
 TEST_P(PolarisationEffectTiers, AbsorbingCoatingMatchesJonesCalculus) {
   const EffectTier tier = GetParam();
   if (needs_fp64(tier.precision) && !engine().device().fp64) GTEST_SKIP() << "no fp64";
@@ -671,13 +681,7 @@ TEST_P(PolarisationEffectTiers, AbsorbingCoatingMatchesJonesCalculus) {
                                          kFilmOut, kFilmIn, film(lossy_layers()), false);
   EXPECT_GT(w.no_t, 500) << "the sample must reach past the critical angle from inside";
   EXPECT_EQ(w.invalid, 0);
-  EXPECT_LE(w.jones, tier.absorbing_error);
-  EXPECT_LE(w.dop, tier.absorbing_error);
-  EXPECT_GT(w.absorbed, 0) << "a coating with absorbing layers only loses light";
-  EXPECT_LE(w.unpolarised_reflectance, tier.absorbing_error);
-  record(w);
-  std::printf("absorbing coating, %s: jones %.3g, dop - 1 %.3g, least absorbed %.3g\n",
-              std::string(to_string(tier.precision)).c_str(), w.jones, w.dop, w.absorbed);
+  expect_absorbing(w, tier.absorbing_error, tier.precision, "absorbing coating");
 }
 
 TEST_P(PolarisationEffectTiers, CoatedConductorMatchesJonesCalculus) {
@@ -689,13 +693,7 @@ TEST_P(PolarisationEffectTiers, CoatedConductorMatchesJonesCalculus) {
                         film(kProtection, 1, C(al.n, al.k)), false);
   EXPECT_EQ(w.no_t, 1800);
   EXPECT_EQ(w.invalid, 1802);
-  EXPECT_LE(w.jones, tier.coated_metal_error);
-  EXPECT_LE(w.dop, tier.coated_metal_error);
-  EXPECT_GT(w.absorbed, 0) << "the metal absorbs what it does not reflect";
-  EXPECT_LE(w.unpolarised_reflectance, tier.coated_metal_error);
-  record(w);
-  std::printf("coated conductor, %s: jones %.3g, dop - 1 %.3g, least absorbed %.3g\n",
-              std::string(to_string(tier.precision)).c_str(), w.jones, w.dop, w.absorbed);
+  expect_absorbing(w, tier.coated_metal_error, tier.precision, "coated conductor");
 }
 
 // The coating acts on the Stokes outputs whether or not a reflectance is listed beside them: the

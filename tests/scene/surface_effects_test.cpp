@@ -597,6 +597,16 @@ namespace {
 
 // ---- Thin-film coatings ----
 
+/// The outputs a coating changes: status, the reflectances and transmittance_s/_p.
+scene::Builder& with_film_outputs(scene::Builder& b) {
+  return b.output("status")
+      .output("reflectance")
+      .output("reflectance_s")
+      .output("reflectance_p")
+      .output("transmittance_s")
+      .output("transmittance_p");
+}
+
 scene::Scene coated(double n0, double ns, std::vector<std::pair<double, double>> layers,
                     std::optional<std::pair<double, double>> nm = std::nullopt) {
   std::vector<scene::Layer> coating;
@@ -609,13 +619,7 @@ scene::Scene coated(double n0, double ns, std::vector<std::pair<double, double>>
   }
   b.interface("coated", "incident", "substrate", coating);
   if (nm) b.wavelength_nm(nm->first, nm->second);
-  return b.output("status")
-      .output("reflectance")
-      .output("reflectance_s")
-      .output("reflectance_p")
-      .output("transmittance_s")
-      .output("transmittance_p")
-      .build();
+  return with_film_outputs(b).build();
 }
 
 TEST(ThinFilm, QuarterWaveLayerAtItsDesignWavelength) {
@@ -832,15 +836,8 @@ scene::Scene absorbing_coated(const std::string& out, const std::string& in,
                               std::vector<std::pair<std::string, mat::Material>> materials) {
   scene::Builder b("absorbing coating");
   for (auto& [name, m] : materials) b.material(name, std::move(m));
-  return b.interface("coated", out, in, coating)
-      .wavelength_nm(450, 700)
-      .output("status")
-      .output("reflectance")
-      .output("reflectance_s")
-      .output("reflectance_p")
-      .output("transmittance_s")
-      .output("transmittance_p")
-      .build();
+  b.interface("coated", out, in, coating).wavelength_nm(450, 700);
+  return with_film_outputs(b).build();
 }
 
 CL catalogue_nk(const char* name, LD nm) {
