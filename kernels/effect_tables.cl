@@ -94,7 +94,9 @@ REFRACT_INLINE refract_ray_effects ray_effects(ulong k, __global const int* inte
 // ---- Thin-film coatings: the characteristic-matrix method (Born & Wolf, sec. 1.6; Macleod,
 // "Thin-Film Optical Filters", ch. 2) ----
 //
-// Layer j of index n_j and thickness d_j, for light whose invariant is beta = (n0 sin theta0)^2:
+// Lossless coatings on dielectrics (absorbing layers and coated conductors: the complex path,
+// ray_film_absorbing below). Layer j of index n_j and thickness d_j, for light whose invariant is
+// beta = (n0 sin theta0)^2:
 // g_j = n_j cos(theta_j) = sqrt(n_j^2 - beta), real where the wave propagates in the layer and
 // imaginary (evanescent) where beta > n_j^2. Tilted admittances eta_s = g, eta_p = n^2/g; phase
 // delta = 2 pi d g / lambda. The layer's matrix [[cos delta, i sin delta/eta], [i eta sin delta,

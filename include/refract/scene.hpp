@@ -48,8 +48,8 @@ inline constexpr std::size_t max_scene_bytes = std::size_t{16} << 20;
 inline constexpr std::size_t max_coating_layers = 256;
 inline constexpr double max_layer_thickness_nm = 1e6;
 
-/// One layer of a thin-film coating: a dielectric (a material of the scene or the catalogue)
-/// and its thickness in nm.
+/// One layer of a thin-film coating: a material of the scene or the catalogue (a dielectric,
+/// lossless or with absorption, or a conductor: index n + i kappa) and its thickness in nm.
 struct Layer {
   std::string material;
   double thickness_nm = 0;
@@ -57,9 +57,9 @@ struct Layer {
 };
 
 /// One interface. N points into `outside`; `inside` is on the other side. `coating`: thin-film
-/// layers on it, listed from the outside to the inside (none: a bare interface); the refracted
-/// direction is that of the bare interface (parallel layers), the reflectance and the
-/// transmittance those of the coated one.
+/// layers on it, listed from the outside to the inside (none: a bare interface; a conductor
+/// inside is the coating's substrate); the refracted direction is that of the bare interface
+/// (parallel layers), the reflectance and the transmittance those of the coated one.
 struct Interface {
   std::string name, outside, inside;
   std::vector<Layer> coating = {};
