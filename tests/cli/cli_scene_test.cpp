@@ -755,7 +755,8 @@ std::vector<BadScene> bad_scenes() {
   for (const char* bad :
        {"bad_duplicate_key", "bad_invalid_json", "bad_missing_field", "bad_negative_index",
         "bad_nonfinite_index", "bad_schlick_polarised", "bad_unknown_key", "bad_unknown_material",
-        "bad_unknown_output", "bad_wavelength_outside_validity", "bad_wrong_type"}) {
+        "bad_unknown_output", "bad_wavelength_outside_validity", "bad_wrong_type",
+        "bad_coating_layer_outside_table"}) {
     add(std::string("Scene_") + bad,
         [bad](auto& d) { return scene_args(d, std::string(bad) + ".json"); },
         {"--scene", std::string(bad) + ".json"});

@@ -173,18 +173,21 @@ def test_tmm_shares_the_convention():
 
 # Outside | layers | inside over 450-700 nm, each ray at its own wavelength. A layer or the inside
 # is a number (a lossless dielectric), a catalogue metal's name (its n + ik table, interpolated per
-# ray) or a material object with absorption (kappa, or alpha per mm: kappa = alpha lambda/(4 pi)).
-# Beam splitters: 15 nm of silver between glasses; 20 nm of gold under glass against air (past
-# 41.8 degrees from the glass the light tunnels through the metal into the air: attenuated total
-# reflection). Absorbing dielectrics: kappa 0.3 and alpha 5000/mm (kappa 0.18-0.28) layers on
+# ray), a material object with absorption (kappa, or alpha per mm: kappa = alpha lambda/(4 pi))
+# or a constant conductor (n + ik). Beam splitters: 15 nm of silver between glasses; 20 nm of
+# gold under glass against air (past 41.8 degrees from the glass the light tunnels through the
+# metal into the air: attenuated total reflection); 10 nm of a constant metal under 40 nm of
+# MgF2 on glass. Absorbing dielectrics: kappa 0.3 and alpha 5000/mm (kappa 0.18-0.28) layers on
 # glass. Coated metals: aluminium under 100 nm of MgF2, silver under 90 nm of SiO2, and an
 # enhanced aluminium mirror of four quarter-waves at 550 nm (TiO2-like 2.3 outermost, MgF2 1.38).
 KAPPA = {"index": 2.0, "absorption": {"kappa": 0.3}}
+NK = {"conductor": {"n": 0.2, "k": 3.4}}  # a metal of one n + ik at every wavelength
 ALPHA = {"index": 1.8, "absorption": {"per_mm": 5000.0}}
 ABSORBING = {
     "silver-splitter": (1.52, 1.52, [("silver", 15.0)]),
     "gold-splitter-atr": (1.5, 1.0, [("gold", 20.0)]),
     "absorbing-dielectrics": (1.0, 1.52, [(KAPPA, 80.0), (1.38, 50.0), (ALPHA, 120.0)]),
+    "constant-metal-layer": (1.0, 1.52, [(1.38, 40.0), (NK, 10.0)]),
     "protected-aluminium": (1.0, "aluminium", [(1.38, 100.0)]),
     "protected-silver": (1.0, "silver", [(1.46, 90.0)]),
     "enhanced-aluminium": (1.0, "aluminium",
@@ -199,6 +202,8 @@ def index_at(m, lam):
     (its host interpolation, not the kernel's) or the absorption's definition."""
     if isinstance(m, str):
         return refract.material(m).complex_index(lam)
+    if isinstance(m, dict) and "conductor" in m:
+        return complex(m["conductor"]["n"], m["conductor"]["k"])
     if isinstance(m, dict):
         a = m["absorption"]
         kappa = a.get("kappa", 0.0) + a.get("per_mm", 0.0) * lam * 1e-6 / (4 * np.pi)
@@ -249,6 +254,7 @@ def tmm_rt(i, n, n_out, n_in, layers, lam):
 # grazing; a characteristic matrix in numpy's long double puts refract 1e-17 from it there.
 MEASURED = {  # stack: (float R/T/A, float Stokes, double R/T/A, double Stokes)
     "absorbing-dielectrics": (5.05e-7, 2.67e-7, 1.17e-13, 9.62e-14),
+    "constant-metal-layer": (1.09e-6, 9.9e-7, 8.92e-15, 8.93e-15),
     "enhanced-aluminium": (7.31e-7, 2.19e-6, 6.33e-15, 1.18e-14),
     "gold-splitter-atr": (7.83e-7, 1.18e-6, 2.28e-14, 1.72e-14),
     "protected-aluminium": (6.77e-7, 6.72e-7, 3.0e-15, 1.39e-14),

@@ -186,7 +186,12 @@ INSTANTIATE_TEST_SUITE_P(
                 {"material 'water'", "182-1129 nm", "400-1200 nm", "interface 'pond'"}},
         BadFile{"bad_invalid_json.json", "", "", {"invalid JSON at line 5, column 11", "'}'"}},
         BadFile{"bad_duplicate_key.json", "/tir", "tir", {"key 'tir' appears twice"}},
-        BadFile{"bad_schlick_polarised.json", "/fresnel", "fresnel", {"reflectance_s", "exact"}}),
+        BadFile{"bad_schlick_polarised.json", "/fresnel", "fresnel", {"reflectance_s", "exact"}},
+        BadFile{"bad_coating_layer_outside_table.json",
+                "/interfaces/0/coating/0/material",
+                "material",
+                {"material 'silver'", "300 nm is outside", "354.2-821.1 nm",
+                 "(layer 0 of the coating of interface 'splitter')"}}),
     [](const testing::TestParamInfo<BadFile>& info) {
       std::string n = fs::path(info.param.file).stem().string();
       for (char& ch : n)
@@ -197,12 +202,12 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(SceneBadFile, EveryBadSampleIsCovered) {
   // A bad_*.json added to tests/data/scenes without a case above would go untested.
   std::set<std::string> listed = {
-      "bad_unknown_material.json", "bad_negative_index.json",
-      "bad_nonfinite_index.json",  "bad_missing_field.json",
-      "bad_wrong_type.json",       "bad_unknown_key.json",
-      "bad_unknown_output.json",   "bad_wavelength_outside_validity.json",
-      "bad_invalid_json.json",     "bad_duplicate_key.json",
-      "bad_schlick_polarised.json"};
+      "bad_unknown_material.json",  "bad_negative_index.json",
+      "bad_nonfinite_index.json",   "bad_missing_field.json",
+      "bad_wrong_type.json",        "bad_unknown_key.json",
+      "bad_unknown_output.json",    "bad_wavelength_outside_validity.json",
+      "bad_invalid_json.json",      "bad_duplicate_key.json",
+      "bad_schlick_polarised.json", "bad_coating_layer_outside_table.json"};
   for (const auto& entry : fs::directory_iterator(scene_path(""))) {
     const std::string name = entry.path().filename().string();
     if (name.rfind("bad_", 0) == 0) {
