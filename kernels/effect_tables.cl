@@ -219,10 +219,14 @@ REFRACT_INLINE refract_film film_none(void) {
 // the bare conductor: its power is absorbed there) and under total internal reflection; the
 // absorptance of the coating is 1 - R - T. The media on either side enter with their real index.
 //
-// The decay a stack can put into its matrix is capped: the layers' |Im delta| add up to at most
-// 20 (cosh 20 ~ 2.4e8; the denominator's square ~ e^40 stays far from float's 3.4e38 for any
-// number of layers). Past that depth the wave has decayed by e^-20 in amplitude, so what lies
-// beyond changes r and T by terms of order e^-40 ~ 4e-18: below double's resolution of R and T.
+// A layer's |Im delta| is capped at 20, as the lossless path caps an evanescent one: cosh and
+// sinh stay below 2.5e8. Such a layer passes at most e^-20 of the amplitude each way, so what
+// lies beyond it changes r and T by terms of order e^-40 ~ 4e-18, below double's resolution of R
+// and T (a resonance through it, as between two such barriers, is as narrow in angle and
+// wavelength: unresolved by a double ray). The products of many decaying layers would still
+// overflow float: after each layer a matrix whose entries pass 1e4 is scaled by a power of two
+// (exact), which r, a ratio of its entries, does not see; T and the weight of t_s* t_p are scaled
+// back at the end (and underflow to 0 where the stack lets nothing through).
 typedef struct {
   refract_real re, im;
 } refract_cx;
@@ -279,6 +283,20 @@ typedef struct {
   refract_cx a, b, c, d;  // [[a, b], [c, d]]
 } refract_film_cmatrix;
 
+// m scaled by 2^-e where its entries pass 1e4 (e added to *exponent), to entries of about 1.
+REFRACT_INLINE refract_film_cmatrix film_cx_rescale(refract_film_cmatrix m, int* exponent) {
+  refract_real size = fmax(fmax(cx_norm(m.a), cx_norm(m.b)), fmax(cx_norm(m.c), cx_norm(m.d)));
+  if (size > REFRACT_R(1e8)) {
+    int e = ilogb(size) / 2;
+    m.a = cx_make(ldexp(m.a.re, -e), ldexp(m.a.im, -e));
+    m.b = cx_make(ldexp(m.b.re, -e), ldexp(m.b.im, -e));
+    m.c = cx_make(ldexp(m.c.re, -e), ldexp(m.c.im, -e));
+    m.d = cx_make(ldexp(m.d.re, -e), ldexp(m.d.im, -e));
+    *exponent += e;
+  }
+  return m;
+}
+
 // M times the layer matrix [[co, l12], [l21, co]].
 REFRACT_INLINE refract_film_cmatrix film_cx_step(refract_film_cmatrix m, refract_cx co,
                                                  refract_cx l12, refract_cx l21) {
@@ -311,7 +329,7 @@ REFRACT_INLINE refract_film ray_film_absorbing(refract_film_incidence v, refract
   if (!(v.g0 > REFRACT_R(0)) || (fx.conductor && v.leaving)) return f;
   refract_cx one = cx_make(REFRACT_R(1), REFRACT_R(0)), zero = cx_make(REFRACT_R(0), REFRACT_R(0));
   refract_film_cmatrix ms = {one, zero, zero, one}, mp = ms;
-  refract_real room = REFRACT_R(20);  // the |Im delta| the stack may still add (the cap above)
+  int scale_s = 0, scale_p = 0;  // ms, mp are 2^-scale of the layers' products
   for (uint k = 0; k < fx.film_layers; ++k) {
     uint j = v.leaving ? fx.film_layers - 1 - k : k;
     __global const refract_real* layer = table + fx.film_at + REFRACT_FILM_LAYER_VALUES * j;
@@ -319,14 +337,15 @@ REFRACT_INLINE refract_film ray_film_absorbing(refract_film_incidence v, refract
     film_layer_index(layer, table, fx.lambda, &nj, &kj);
     refract_cx eps, g = film_root(nj, kj, v.beta, &eps);
     refract_real scale = REFRACT_DIV(REFRACT_TWO_PI * layer[0], fx.lambda);
-    refract_real dr = scale * g.re, di = fmax(scale * g.im, -room);
-    room += di;
+    refract_real dr = scale * g.re, di = fmax(scale * g.im, REFRACT_R(-20));  // the cap above
     refract_real c = cos(dr), sn = sin(dr), ch = cosh(di), sh = sinh(di);
     // cos(dr + i di) and i sin(dr + i di).
     refract_cx co = cx_make(c * ch, -sn * sh), isin = cx_make(-c * sh, sn * ch);
     refract_cx isin_over_g = cx_div(isin, g), isin_g = cx_mul(isin, g);
     ms = film_cx_step(ms, co, isin_over_g, isin_g);                              // eta = g
     mp = film_cx_step(mp, co, cx_div(isin_g, eps), cx_mul(isin_over_g, eps));  // eta = eps/g
+    ms = film_cx_rescale(ms, &scale_s);
+    mp = film_cx_rescale(mp, &scale_p);
   }
   refract_real nt = fx.conductor ? fx.metal_n : v.nt, kt = fx.conductor ? fx.metal_k : REFRACT_R(0);
   refract_cx eps_t, gt = film_root(nt, kt, v.beta, &eps_t);
@@ -340,8 +359,10 @@ REFRACT_INLINE refract_film ray_film_absorbing(refract_film_incidence v, refract
   f.rp = REFRACT_DIV(cx_norm(np), dp2);
   // T only into a dielectric the wave propagates in (gt real there, as eta_p).
   int through = !fx.conductor && v.nt * v.nt - v.beta > REFRACT_R(0);
-  f.ts = through ? REFRACT_DIV(REFRACT_R(4) * v.g0 * gt.re, ds2) : REFRACT_R(0);
-  f.tp = through ? REFRACT_DIV(REFRACT_R(4) * eta0p * etat_p.re, dp2) : REFRACT_R(0);
+  // |D|^2 of the products themselves is 2^(2 scale) times that of the scaled ones.
+  f.ts = through ? ldexp(REFRACT_DIV(REFRACT_R(4) * v.g0 * gt.re, ds2), -2 * scale_s) : REFRACT_R(0);
+  f.tp = through ? ldexp(REFRACT_DIV(REFRACT_R(4) * eta0p * etat_p.re, dp2), -2 * scale_p)
+                 : REFRACT_R(0);
   if (REFRACT_POLARISATION) {
     refract_cx rs = cx_div(ns, ds), rp = cx_div(np, dp);
     // Into the library's exp(i(k.r - wt)): the complex conjugates of r_s, r_p and T's
@@ -352,7 +373,8 @@ REFRACT_INLINE refract_film ray_film_absorbing(refract_film_incidence v, refract
     f.rp_re = -rp.re;
     f.rp_im = rp.im;
     refract_real w =
-        through ? REFRACT_DIV(REFRACT_R(4) * v.n0 * v.nt, ds2 * dp2) : REFRACT_R(0);
+        through ? ldexp(REFRACT_DIV(REFRACT_R(4) * v.n0 * v.nt, ds2 * dp2), -scale_s - scale_p)
+                : REFRACT_R(0);
     f.tx_re = w * (ds.re * dp.re + ds.im * dp.im);
     f.tx_im = -w * (ds.im * dp.re - ds.re * dp.im);
   }

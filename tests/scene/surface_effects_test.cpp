@@ -882,6 +882,49 @@ TEST(ThinFilm, AbsorbingLayersAndCoatedConductorsMatchAirysFormula) {
   }
 }
 
+// Twenty 100 nm layers of silver (each decays by e^-4.2 in amplitude, e^-83 in all) reflect as
+// bulk silver, the conductor's own closed form, and let nothing through: the matrices' products
+// (entries ~e^83, beyond float's range squared) are rescaled by powers of two, and T underflows
+// to 0 instead of giving inf/inf (NaN in float without the rescaling). Measured: float 6.6e-7,
+// double 1.2e-15.
+TEST(ThinFilm, ThickMetalStackReflectsAsTheBulkMetal) {
+  std::vector<scene::Layer> stack(20, scene::Layer{"silver", 100});
+  const scene::Scene thick =
+      absorbing_coated("glass", "glass", stack, {{"glass", mat::constant("glass", 1.52)}});
+  const scene::Scene bulk =
+      absorbing_coated("glass", "silver", {}, {{"glass", mat::constant("glass", 1.52)}});
+  Fan f;
+  for (int k = 0; k <= 179; ++k) f.add(k * 0.5, false, 450 + 250 * (k / 179.0));
+  for (Precision p : {Precision::float32, Precision::float64}) {
+    if (needs_fp64(p) && !engine().device().fp64) continue;
+    TraceOptions options;
+    options.precision = p;
+    SceneTracer a(engine(), thick, options), b(engine(), bulk, options);
+    double worst = 0, most_through = 0;
+    auto compare = [&](const auto& x, const auto& y) {
+      for (std::size_t r = 0; r < f.size(); ++r) {
+        EXPECT_EQ(x.status[r], 0) << "ray " << r;
+        EXPECT_EQ(y.status[r], 1) << "ray " << r;
+        worst = std::max({worst, std::abs(double(x.rs[r]) - double(y.rs[r])),
+                          std::abs(double(x.rp[r]) - double(y.rp[r]))});
+        most_through =
+            std::max({most_through, double(x.transmittance_s[r]), double(x.transmittance_p[r])});
+        ASSERT_TRUE(std::isfinite(double(x.rs[r])) && std::isfinite(double(x.rp[r]))) << r;
+      }
+    };
+    if (stores_double(p))
+      compare(trace<double>(a, f), trace<double>(b, f));
+    else
+      compare(trace<float>(a, f), trace<float>(b, f));
+    const std::string tier(to_string(p));
+    std::printf("thick silver stack, %s: max |R - R_bulk| = %.3g, max T = %.3g\n", tier.c_str(),
+                worst, most_through);
+    RecordProperty("max_difference_" + tier, scientific(worst));
+    EXPECT_LE(worst, p == Precision::float64 ? 2.5e-15 : 1.3e-6) << tier;
+    EXPECT_LE(most_through, 1e-30) << tier;
+  }
+}
+
 // Metals and absorbing dielectrics are layers, and a conductor may be coated; a layer must still
 // be valid, with a finite n + i kappa, over the rays' wavelengths, and the error names the layer
 // and its interface.
