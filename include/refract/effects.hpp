@@ -42,8 +42,9 @@ struct Effects {
   /// More than one interface: each ray carries the index of its interface.
   bool per_ray_interfaces = false;
   /// Some interface has a conductor (metal) inside: its rays are reflected only (status 1, T as
-  /// the TIR policy says) with the conductor's complex-index Fresnel reflectance; rays from
-  /// inside the metal are invalid (status 2).
+  /// the TIR policy says) with the conductor's complex-index Fresnel reflectance (a coated
+  /// conductor: its coating's, film_absorbing); rays from inside the metal are invalid
+  /// (status 2).
   bool conductor = false;
   /// transmittance is an output: Beer-Lambert exp(-alpha d) over each ray's path_length.
   bool absorption = false;
