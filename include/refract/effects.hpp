@@ -42,8 +42,9 @@ struct Effects {
   /// More than one interface: each ray carries the index of its interface.
   bool per_ray_interfaces = false;
   /// Some interface has a conductor (metal) inside: its rays are reflected only (status 1, T as
-  /// the TIR policy says) with the conductor's complex-index Fresnel reflectance; rays from
-  /// inside the metal are invalid (status 2).
+  /// the TIR policy says) with the conductor's complex-index Fresnel reflectance (a coated
+  /// conductor: its coating's, film_absorbing); rays from inside the metal are invalid
+  /// (status 2).
   bool conductor = false;
   /// transmittance is an output: Beer-Lambert exp(-alpha d) over each ray's path_length.
   bool absorption = false;
@@ -53,6 +54,9 @@ struct Effects {
   /// Thin-film coatings change an output listed (a reflectance), or transmittance_s/_p are
   /// listed: the characteristic-matrix R and T of each coated interface.
   bool film = false;
+  /// With film: some coated interface has an absorbing layer (a metal, a dielectric with
+  /// absorption) or a conductor inside: complex characteristic matrices (explained under "film").
+  bool film_absorbing = false;
   /// Some stokes_* output is listed: the Stokes vectors of R and T from each ray's incident
   /// Stokes vector (stokes_s0..s3), by the Mueller matrices of the bare dielectric interface.
   bool polarisation = false;
