@@ -124,11 +124,10 @@ def trace(incident: Any, normal: Any, eta1: float | None = None, eta2: float | N
         dtype = np.uint8 if kinds[name] == "byte" else real
         fields.append((name, dtype, incident.shape[1]) if kinds[name] == "vector" else
                       (name, dtype))
-    # One task per block traces it and returns the trace's dict; each output's block is a
-    # getitem task on that dict (no record array, no copies: the arrays the engine wrote are the
-    # blocks), and the output arrays are made from those keys directly (no concatenation
-    # layer: every task costs the scheduler a round trip, which at 2^22 rays a block is of the
-    # order of the trace itself).
+    # One task per block traces it and returns the trace's dict; each output's block is a getitem
+    # of that dict, so the arrays the engine wrote are the blocks (no copy), and the output arrays
+    # are made from those keys directly: every task costs the scheduler a round trip, which at
+    # 2^22 rays a block is of the order of the trace itself.
     import operator
     import uuid
 
