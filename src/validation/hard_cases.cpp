@@ -632,7 +632,7 @@ void make_invalid(Maker& m) {
   }
 }
 
-// ---------------------------------------------------------------- rotated normals (issue 12)
+// ---------------------------------------------------------------- rotated normals
 
 /// A stored unit vector off every axis: each component at least 1/8 in magnitude, so that all
 /// three products of a dot product matter and none is exact by accident.
@@ -726,14 +726,14 @@ void make_grazing_rotated(Maker& m) {
       "on both sides: intended then rounded (the exact sign is the rounded pair's), exactly "
       "reached on normals about the axes' 30 and 14.5 deg cones, and I·N = 0 exactly with every "
       "component non-zero; eta pairs 1/1.5, 1.5/1, 1/1, and an equal-indices batch (1.5/1.5) "
-      "opening with I = (1, -0, 0), N = (0, 0, 1). The float 1/1.5 rounded batch opens with "
-      "issue 12's ray (exact I·N = +2.45e-9, leaving, TIR).";
+      "opening with I = (1, -0, 0), N = (0, 0, 1). The float 1/1.5 rounded batch opens with a "
+      "ray whose exact I·N is +2.45e-9 (leaving, TIR) and whose float dot product is 0.";
   for (const EtaPair& e : {EtaPair{"1", "1.5"}, {"1.5", "1"}, {"1", "1"}}) {
     const std::string pl = pair_label(e.eta1, e.eta2);
     const bool literal = t.storage == Storage::float32 && std::string(e.eta2) == "1.5";
     m.batch("c1 ~ 2^-k intended, random off-axis normals, rounded " + pl, value(e.eta1),
             value(e.eta2), [&t, literal, rays = m.rays](Rng& rng, std::size_t k, double, double) {
-              if (literal && k == 0)  // issue 12: float sees I·N = 0 and refracts it as entering
+              if (literal && k == 0)  // float's dot product is 0 here: the side is the exact sign
                 return Pair{{-0x1.ee5e82p-2, 0x1.b210bap-2, 0x1.885a48p-1},
                             {0x1.c04954p-1, 0x1.01751ep-2, 0x1.a66e96p-2}};
               return rounded_grazing(rng, t, grazing_exponent(t, k, rays), k % 2 == 1);
@@ -747,7 +747,7 @@ void make_grazing_rotated(Maker& m) {
   }
   m.batch("equal indices " + pair_label("1.5", "1.5"), 1.5, 1.5,
           [&t, rays = m.rays](Rng& rng, std::size_t k, double, double) {
-            // Issue 12: Whitted's stable form reported TIR here (radicand > 0 test, no T = I).
+            // Equal indices pass the ray unchanged (T = I); a radicand > 0 test calls it TIR.
             if (k == 0) return Pair{{1.0, -0.0, 0.0}, {0.0, 0.0, 1.0}};
             const int level = grazing_exponent(t, k, rays);
             switch (k % 3) {
@@ -783,7 +783,7 @@ void make_large_ratio(Maker& m) {
       "theta2| >= 128 u, half "
       "on axis normals where the target survives rounding, and every 4th ray inside the 64 u "
       "band); from the rare side the general mixture; at eta = 10, cos^2 theta2 = 150 .. 600 u. "
-      "The float 1 -> 1000 dense batch opens with issue 12's ray (theta2 = 45 deg).";
+      "The float 1 -> 1000 dense batch opens with a ray at theta2 = 45 deg.";
   for (const char* ratio : {"4", "10", "16", "256", "1000", "1e4", "65536", "1048576"}) {
     for (const bool dense_first : {false, true}) {
       const char* e1 = dense_first ? ratio : "1";
@@ -795,7 +795,7 @@ void make_large_ratio(Maker& m) {
           t.storage == Storage::float32 && !dense_first && std::string(ratio) == "1000";
       m.batch("dense side, theta2 over (0, 90 deg) " + pl, value(e1), value(e2),
               [&t, dense_leaving, literal](Rng& rng, std::size_t k, double eta1, double eta2) {
-                if (literal && k == 0)  // issue 12: Heckbert stable float was 2.6e6 u off
+                if (literal && k == 0)  // theta2 = 45 deg, leaving eta = 1000 near normal
                   return Pair{{0x1.ea898ep-1, -0x1.24133cp-2, -0x1.b943d8p-6},
                               {0x1.ea8906p-1, -0x1.2427f6p-2, -0x1.adc0acp-6}};
                 const Q eta = dense_leaving ? Q(eta2) / Q(eta1) : Q(eta1) / Q(eta2);
@@ -832,8 +832,8 @@ void make_large_ratio(Maker& m) {
                                  dense_leaving ? Sides::entering : Sides::leaving);
               });
       if (std::string(ratio) == "10") {
-        // Issue 12: a ray with exact cos^2 theta2 = +186 u was reported as TIR by every float
-        // stable form (c1^2 carries an absolute error ~u, amplified by eta^2 = 100).
+        // Near the critical angle at eta = 10, c1^2 carries an absolute error ~u, amplified by
+        // eta^2 = 100: cos^2 theta2 = +186 u is refraction, which no float form may call TIR.
         m.batch("dense side, cos^2 theta2 = 150 .. 600 u " + pl, value(e1), value(e2),
                 [&t, dense_leaving](Rng& rng, std::size_t, double eta1, double eta2) {
                   const Q eta = dense_leaving ? Q(eta2) / Q(eta1) : Q(eta1) / Q(eta2);
@@ -863,7 +863,7 @@ void make_subnormal_index(Maker& m) {
   const double max = largest_finite(t);
   const double below_max = f ? 0x1.fffffcp127 : 0x1.ffffffffffffep1023;
   const std::array<std::pair<double, double>, 10> pairs{{
-      {f ? 0x1p-149 : 0x1p-1074, f ? 0x1.8p-148 : 0x1.8p-1073},  // issue 12's float pair
+      {f ? 0x1p-149 : 0x1p-1074, f ? 0x1.8p-148 : 0x1.8p-1073},  // float-fast refuses it
       {f ? 0x1.8p-148 : 0x1.8p-1073, f ? 0x1p-149 : 0x1p-1074},
       {f ? 0x1.4p-135 : 0x1.4p-1060, f ? 0x1.4p-135 : 0x1.4p-1060},
       {f ? 0x1p-126 : 0x1p-1022, f ? 0x1p-140 : 0x1p-1036},  // normal / subnormal, 2^14
@@ -944,8 +944,7 @@ void make_scaled_incident(Maker& m) {
       "Incident vectors of subnormal length (2^-147 .. 2^-127 in float, 2^-1072 .. 2^-1023 in "
       "double: I·N and |I|^2 underflow) and of huge length (2^100 .. 2^126 in float, 2^990 .. "
       "2^1022 in double: |I|^2 overflows), unit off-axis N, both sides, for every method; the "
-      "float 1/1.5 subnormal batch opens with issue 12's I = (-0x1p-147, -0x1.8p-148, "
-      "0x1.ep-146).";
+      "float 1/1.5 subnormal batch opens with I = (-0x1p-147, -0x1.8p-148, 0x1.ep-146).";
   const int tiny_lo = f ? -147 : -1072, tiny_hi = f ? -127 : -1023;
   const int huge_lo = f ? 100 : 990, huge_hi = f ? 126 : 1022;
   for (const EtaPair& e : {EtaPair{"1", "1.5"}, {"1.5", "1"}}) {
@@ -954,7 +953,7 @@ void make_scaled_incident(Maker& m) {
     m.batch("|I| subnormal " + pl, value(e.eta1), value(e.eta2),
             [&t, literal, tiny_lo, tiny_hi](Rng& rng, std::size_t k, double, double) {
               if (literal && k == 0) {
-                // Issue 12: Whitted's side test on the unscaled I underflowed to I·N = 0.
+                // On the unscaled I, a side test underflows to I·N = 0: the side must survive it.
                 const Vec3<double> i{-0x1p-147, -0x1.8p-148, 0x1.ep-146};
                 for (;;) {
                   const Vec3<double> n = rotated_unit(rng, t);

@@ -1,7 +1,7 @@
-// The rays the numerics review found broken (docs/numerics.md, "Large ratios", "Orientation";
-// docs/accuracy.md), each checked against the exact refraction of the rounded inputs: every one
-// of these failed with the kernels before the stable forms took the tangential part from the
-// cross product and the side from the exact sign of I·N.
+// Rays on which the textbook or naive stable forms go wrong (docs/numerics.md, "Stable forms",
+// "Orientation"; docs/accuracy.md), each checked against the exact refraction of the rounded
+// inputs: they hold only while the stable forms take the tangential part from the cross product
+// and the side from the exact sign of I·N.
 #include <gtest/gtest.h>
 
 #include <cfloat>
@@ -38,8 +38,8 @@ Results trace_one(const Rays& rays, double eta1, double eta2, Method m, Precisio
   return run(engine(), rays, eta1, eta2, spec);
 }
 
-// Item 1: leaving a medium 1000 times denser near normal incidence (theta_t = 45 degrees): the
-// stable forms built cos^2 theta_t from c1^2 and were 2.6e6 u off in float.
+// Leaving a medium 1000 times denser near normal incidence (theta_t = 45 degrees): a form that
+// builds cos^2 theta_t from c1^2 is 2.6e6 u off in float.
 TEST(EdgeCases, LargeRatioNearNormalIncidence) {
   Rays rays;
   rays.push({0x1.ea898ep-1, -0x1.24133cp-2, -0x1.b943d8p-6},
@@ -59,8 +59,8 @@ TEST(EdgeCases, LargeRatioNearNormalIncidence) {
     }
 }
 
-// Item 2: the exact I·N of this float ray is +2.45e-9 (leaving: total internal reflection into
-// the air), but float's rounded dot product is 0, and the ray was refracted as entering.
+// The exact I·N of this float ray is +2.45e-9 (leaving: total internal reflection into the air),
+// but float's rounded dot product is 0: a side taken from it refracts the ray as entering.
 TEST(EdgeCases, NearGrazingSideFromTheExactSign) {
   Rays rays;
   rays.push({-0x1.ee5e82p-2, 0x1.b210bap-2, 0x1.885a48p-1},
@@ -92,7 +92,7 @@ TEST(EdgeCases, HostDotSignIsExact) {
   EXPECT_EQ(dot_sign(z, w), 0);
 }
 
-// Item 3a: Whitted's form takes I of any length; a subnormal one underflowed to I·N = 0.
+// Whitted's form takes I of any length; on a subnormal one an unscaled I·N underflows to 0.
 TEST(EdgeCases, WhittedSubnormalIncident) {
   Rays rays;
   rays.push({-0x1p-147, -0x1.8p-148, 0x1.ep-146}, {0, 0, 1});
@@ -120,8 +120,8 @@ TEST(EdgeCases, WhittedSubnormalIncident) {
     }
 }
 
-// Item 3b: between equal indices a grazing ray passes unchanged; Whitted's stable form reported
-// it as totally reflected.
+// Between equal indices a grazing ray passes unchanged; a radicand > 0 test in Whitted's stable
+// form reports it as totally reflected.
 TEST(EdgeCases, EqualIndicesGrazingPassesUnchanged) {
   Rays rays;
   rays.push({1, -0.0, 0}, {0, 0, 1});
@@ -133,7 +133,7 @@ TEST(EdgeCases, EqualIndicesGrazingPassesUnchanged) {
     }
 }
 
-// Item 4: float-fast may flush subnormal numbers: subnormal indices are refused, not NaN.
+// Float-fast may flush subnormal numbers: subnormal indices are refused, not NaN.
 TEST(EdgeCases, FloatFastRefusesSubnormalIndices) {
   Rays rays;
   rays.push({0.6, 0, -0.8}, {0, 0, 1});
@@ -152,7 +152,7 @@ TEST(EdgeCases, FloatFastRefusesSubnormalIndices) {
   EXPECT_NEAR(r.t(0).x, 0.6 / 3, 1e-6);
 }
 
-// Item 7: absurd ratios give the refraction of the rounded inputs, or total reflection, never a
+// Absurd ratios give the refraction of the rounded inputs, or total reflection, never a
 // zero or non-unit T with status 0.
 TEST(EdgeCases, AbsurdRatios) {
   Rays normal_incidence;
@@ -176,7 +176,7 @@ TEST(EdgeCases, AbsurdRatios) {
   }
 }
 
-// Item 6: the stable forms take I and N of any non-zero finite length.
+// The stable forms take I and N of any non-zero finite length.
 TEST(EdgeCases, StableFormsTakeAnyLength) {
   Rays unit, scaled;
   unit.push({0.6, 0, -0.8}, {0, 0, 1});

@@ -493,7 +493,7 @@ TEST(HardCases, StandardWorkload) {
   }
 }
 
-// ---- The families added for issue 12 ----
+// ---- The families at the edges (grazing-rotated, large-ratio, subnormal-index, ...) ----
 
 double min_normal(Storage s) {
   return s == Storage::float32 ? double(std::numeric_limits<float>::min())

@@ -23,7 +23,7 @@
 //  * Deterministic from the seed on every platform: std::mt19937_64, own uniform mapping, and
 //    only correctly rounded arithmetic (+ - * / sqrt) in the construction.
 //
-// What the families added for issue 12 relax (everything not listed holds as above):
+// What the families at the edges relax (everything not listed holds as above):
 //  * "grazing-rotated": aims at grazing incidence (|cos(theta1)| ~ 2^-k down to ~u^2 and 0, so
 //    the 2^12 u floor does not hold), and its dot products are deliberately NOT exact in the
 //    storage type: only the exact reference knows the rounded pair's side. Normals are off every
@@ -31,12 +31,12 @@
 //    special sets: the cones at 30 and 14.5 deg about the axes (exact levels 2^-k) and the
 //    plane-symmetric normals ((1+d)/2, (1-d)/2, c) up to the cube's symmetries (I·N = 0
 //    exactly). The equal-indices batch opens with the axis-aligned I = (1, -0, 0), N = (0, 0, 1),
-//    and the float 1/1.5 "rounded" batch with issue 12's literal ray (|cos(theta1)| ~ 2e-9).
+//    and the float 1/1.5 "rounded" batch with a fixed ray of |cos(theta1)| ~ 2e-9 (0 in float).
 //  * "large-ratio": relative indices up to 2^20 (and down to 2^-20), far outside 0.25 .. 4.
 //    Half of its near-critical rays (and all of those inside the 64 u band of cos^2 theta2 = 0)
 //    use signed, permuted AXIS normals: about a random normal, rounding I moves cos^2 theta2 by
 //    ~2 eta u, which at eta = 2^20 would erase any target. The float 1 -> 1000 batch opens with
-//    issue 12's literal ray.
+//    a fixed ray at theta2 = 45 deg.
 //  * "subnormal-index": the indices themselves are subnormal (or the largest finite values) of
 //    the storage type; the rays are the general mixture and keep every guarantee.
 //  * "scaled-incident" (unit_incident false): |I| subnormal (I·N and |I|^2 underflow) or huge
