@@ -1,6 +1,7 @@
 // refract-bench: one batch far beyond the device's comfortable size (2^27 .. 2^30 rays), traced
 // end-to-end through Engine::trace from host arrays, once as the library splits it and once in
-// forced chunks of 2^26 rays, with the peak memory of the process (issue 7's 2^28 row).
+// forced chunks of 2^26 rays, with the peak memory of the process (docs/benchmark.md,
+// "One batch of 2^28 rays").
 #pragma once
 
 #include "options.hpp"

@@ -1,4 +1,4 @@
-// Polarisation (issue 16): the Stokes vectors of R and T from each ray's incident Stokes vector,
+// Polarisation: the Stokes vectors of R and T from each ray's incident Stokes vector,
 // by the Mueller matrices of the interface's complex amplitudes: a bare dielectric's, a
 // conductor's, a coated interface's (kernels/polarisation.cl). Checked
 // against Jones calculus in long double (the field itself carried through the s/p split and the

@@ -416,8 +416,8 @@ TEST(SceneSpelling, RoundTrips) {
 
 }  // namespace
 
-// Issue 13, item 7: a small file must not buy unbounded work; the caps are checked before any
-// material is tabulated.
+// A small file must not buy unbounded work (docs/robustness.md, "Bounded work"); the caps are
+// checked before any material is tabulated.
 TEST(SceneLimits, InterfacesAndMaterialsBeyondTheCapsAreRefused) {
   using refract::scene::max_interfaces;
   using refract::scene::max_materials;

@@ -1,4 +1,4 @@
-// The effects of an interface beyond two dielectric indices (issue 16): conductors (metals, the
+// The effects of an interface beyond two dielectric indices: conductors (metals, the
 // exact complex-index Fresnel equations, no transmitted ray) and Beer-Lambert absorption. Closed
 // forms and published values, the status and direction conventions of a metal interface, the
 // catalogue's tables interpolated on the device, and specialised kernels bit for bit equal to the
