@@ -145,7 +145,7 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
                             refract_real eta1, refract_real eta2, uint stream_outputs,
                             ulong walk) {
   // Offsets are in rays. Buffers not given are NULL with offset 0 (never dereferenced). The rays,
-  // the outputs, then the inputs of the effects: the order the kernel was measured with.
+  // the outputs, then the inputs of the effects: the order the benchmark's figures are for.
   REFRACT_INPUTS(REFRACT_SKIP_OFFSET_IF_DEFAULT)
   REFRACT_OUTPUTS(REFRACT_SKIP_OFFSET)
   REFRACT_INPUTS(REFRACT_SKIP_OFFSET_IF_OPTIONAL)
@@ -191,7 +191,7 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
       refract_mask_v bad = (refract_mask_v)(0);
       // Per-ray indices are looked up one ray at a time (a gather), then joined into lanes.
       // Written here, not as a function of indices.cl, and with the arrays in this block: the
-      // kernel keeps the code it was measured with.
+      // code the benchmark's figures are for.
       refract_real a1[REFRACT_RAYS_PER_ITEM], a2[REFRACT_RAYS_PER_ITEM];
       int b[REFRACT_RAYS_PER_ITEM];
       if (REFRACT_INDICES != REFRACT_INDICES_ARGUMENTS) {

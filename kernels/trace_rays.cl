@@ -44,8 +44,8 @@ REFRACT_INLINE REFRACT_FN(ray_result)
   // decided from the exact sign of I·N for the values given, not from a rounded dot product
   // (vec3.cl, refract_dot3_positive). Where the geometry is normalised, its |I|^2 and |N|^2 bound
   // the rounded dot product's error (|I_x N_x| + ... <= |I||N| <= (|I|^2 + |N|^2)/2): the same
-  // decision, with the products' magnitudes left out. (Passing the sum unhalved, a valid bound
-  // too, left Whitted's textbook kernel about 1.25x slower at 2^24: measured, not explained.)
+  // decision, with the products' magnitudes left out. (The sum unhalved, a valid bound too, makes
+  // Whitted's textbook kernel about 1.25x slower at 2^24, for no known reason: keep the half.)
   refract_mask_v leaving =
       REFRACT_ANY_LENGTH ? REFRACT_FN(refract_dot3_positive_within)(
                                i, n,

@@ -12,8 +12,8 @@
 #define REFRACT_LAYOUT_PLANES 3
 
 #if REFRACT_LANES == 1
-// One ray indexes each plane (p[plane_stride + k], not (p + plane_stride)[k]): the tail loop keeps
-// the code it was measured with.
+// One ray indexes each plane (p[plane_stride + k], not (p + plane_stride)[k]): the tail loop's
+// code is the one the benchmark's figures are for.
 REFRACT_INLINE refract_vec3_x1 load_rays_x1(__global const vec_store_t* p, ulong k, ulong plane_stride) {
   return refract_make_vec3_x1((refract_real)p[k], (refract_real)p[plane_stride + k],
                               (refract_real)p[2 * plane_stride + k]);

@@ -35,8 +35,8 @@
 // for per-ray scalars; PUT_RAYS_V for the directions of planar and oct32. One ray is a plain store
 // whatever `store_kind` says (a branch between two scalar stores would be merged into one that
 // loses the type-based alias information). 4 lanes are always unaligned stores (the kernel passes
-// REFRACT_STORE_UNALIGNED there: 16-byte streaming stores measured slower), and the directions'
-// stores have no branch at all, as they were measured.
+// REFRACT_STORE_UNALIGNED there: 16-byte streaming stores are slower), and the directions'
+// stores have no branch at all (the code the benchmark's figures are for).
 #define PUT_V(type, v, p) PUT_V_WHERE(REFRACT_LANES > 1, type, v, p)
 #define PUT_RAYS_V(type, v, p) PUT_V_WHERE(REFRACT_LANES >= 8, type, v, p)
 #define PUT_V_WHERE(wide, type, v, p)                                          \
@@ -88,7 +88,7 @@ REFRACT_INLINE rays4 interleaved_to_lanes4(refract_real4 a, refract_real4 b, ref
 }
 
 // And back: values 0-3, 4-7 and 8-11 of the interleaved form, one function each so that a store
-// of each is written as one expression (as the stores were measured).
+// of each is written as one expression (the stores the benchmark's figures are for).
 REFRACT_INLINE refract_real4 interleaved4_0(refract_real4 x, refract_real4 y, refract_real4 z) {
   return (refract_real4)(x.s0, y.s0, z.s0, x.s1);
 }
@@ -124,7 +124,7 @@ REFRACT_INLINE refract_real8 interleaved8_2(refract_real8 x, refract_real8 y, re
 
 // Eight rays interleaved in the storage type at q (packed), stored by `store_kind`. The
 // 16-lane store calls it once per group of eight: written inline, the two groups compile to other
-// code than was measured.
+// code than the benchmark's figures are for.
 REFRACT_INLINE void store_interleaved8(__global refract_store_t* q, refract_real8 x, refract_real8 y,
                                refract_real8 z, int store_kind) {
   PUT(8, refract_store_t, refract_convert_store8(interleaved8_0(x, y, z)), 0, q);

@@ -906,7 +906,7 @@ nlohmann::json summary_json(const TraceArgs& args, const Setup& setup, const Dev
                                    {"total_internal_reflection", *s.total_internal_reflection},
                                    {"invalid_input", *s.invalid_input}}
                   : nlohmann::json(nullptr);
-  // The first call's time as before; the rate is the steady state where it was measured.
+  // trace_seconds is the first call's time; the rate is the warm call's where there is one.
   j["trace_seconds"] = time.first_seconds;
   j["warm_trace_seconds"] = time.warm_seconds ? nlohmann::json(*time.warm_seconds) : nullptr;
   j["build_seconds"] = time.build_seconds;

@@ -150,8 +150,7 @@ std::string KernelConfig::build_options() const {
 /// 16 only for Heckbert's and the third formula's textbook forms, whose lane sets do not branch
 /// (measured at 2^20 and 2^24, 1/4/8/16, float and double, planar and packed: the stable forms
 /// 3.6-5.4x faster in float and 2.1-2.4x in double planar at 1 than at 16;
-/// docs/results/intel-rays-per-item-2026-12-25/). Other devices: 4, not measured (no GPU was
-/// available).
+/// docs/results/intel-rays-per-item-2026-12-25/). Other devices: 4, not measured.
 int automatic_rays_per_item(const DeviceInfo& device, Layout layout, Precision precision,
                             Method method, Form form) {
   if (!device.is_cpu) return 4;

@@ -189,13 +189,12 @@ StreamingCalibration measure_streaming(Engine& engine, Engine::Impl& impl);
 bool Engine::streams(const KernelConfig& c, std::size_t count, TraceOptions::Streaming mode) {
   if (mode == TraceOptions::Streaming::always) return true;
   if (mode == TraceOptions::Streaming::never || !impl_->info.is_cpu) return false;
-  // Every layout alike: oct32, bound by its encoding, once measured 0.67x with streaming stores
-  // and was excluded; with whole-vector stores streamed and ordinary measured the same there
-  // (docs/results/oct32-streaming.txt).
-  // Any number of outputs: the effects ladder's polarised step (six output arrays) ran 1.6x
-  // faster with streaming stores than with ordinary ones once every store was one aligned 64-byte
-  // vector (docs/benchmark.md, "What each effect costs"); with the stores split in three it had
-  // collapsed (3.8x slower), which is why more than four outputs never streamed before.
+  // Every layout alike: oct32, bound by its encoding, runs the same streamed and ordinary with
+  // whole-vector stores (docs/results/oct32-streaming.txt; 0.67x streamed with narrower ones).
+  // Any number of outputs: with every store one aligned 64-byte vector the effects ladder's
+  // polarised step (six output arrays) runs 1.6x faster with streaming stores than with ordinary
+  // ones (docs/benchmark.md, "What each effect costs"); with each store split in three, streaming
+  // it is 3.8x slower, so the stores must stay whole vectors.
   const std::uint64_t bytes = launch_bytes(c, count);
   if (bytes < kSmallestStreamedBytes) return false;
   return bytes >= streaming_calibration().threshold_bytes;
