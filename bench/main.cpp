@@ -157,9 +157,9 @@ const Record* fastest(const std::vector<const Record*>& kernels, Keep keep,
   return best;
 }
 
-/// The figures the performance issue asks for, each with met/missed and by how much: reported,
-/// not asserted (a noisy shared machine must not fail a run). Speeds over a peer are peer time /
-/// our time, medians measured in the same interleaved rounds.
+/// The performance targets (docs/benchmark.md, "Targets"), each with met/missed and by how much:
+/// reported, not asserted (a noisy shared machine must not fail a run). Speeds over a peer are
+/// peer time / our time, medians measured in the same interleaved rounds.
 void print_targets(const Report& report, const Options& options) {
   std::vector<const Record*> kernels;
   std::set<int> sizes;
@@ -185,7 +185,7 @@ void print_targets(const Report& report, const Options& options) {
     const Record* best = fastest(kernels, in_layout);
     if (!best) continue;
     const Record* best_e2e = fastest(kernels, in_layout, "end_to_end_mrays_per_s");
-    const bool graded = std::string(layout) != "xyzw";  // the issue names planar and packed
+    const bool graded = std::string(layout) != "xyzw";  // the targets name planar and packed
     const double stream = num(*best, "streaming_triad_fraction");
     const double over_peer = num(*best, "kernel_over_best_peer");
     std::printf("  2^%d %-6s input: fastest float variant %s, %.0f Mray/s, %.1f GB/s\n", target,
@@ -213,7 +213,7 @@ void print_targets(const Report& report, const Options& options) {
                 target, layout, name(*best).c_str(), num(*best, "mrays_per_s"),
                 num(*best, "kernel_over_best_peer"), peer_of(*best).c_str());
   }
-  // In cache: the working sets of 2^16..2^20 rays (0.8 to 49 MiB) that the issue names.
+  // In cache: the working sets of 2^16..2^20 rays (0.8 to 49 MiB) that the targets name.
   for (int s : sizes) {
     if (s != 16 && s != 18 && s != 20) continue;
     const Record* best = fastest(kernels, [&](const Record& r) { return r["log2_rays"] == s; });

@@ -52,8 +52,8 @@ class CliTransaction : public CliFixture {
                env);
   }
 
-  /// `refract args...` under `ulimit -v kb`, as the issue's runs were made (the shell sets the
-  /// limit, then execs the binary).
+  /// `refract args...` under `ulimit -v kb`, as in docs/robustness.md, "Memory limits" (the shell
+  /// sets the limit, then execs the binary).
   CliResult run_limited(std::size_t kb, const std::vector<std::string>& args,
                         const EnvChanges& env = {}) {
     launcher_ = {"/bin/sh", "-c", "ulimit -v " + std::to_string(kb) + " && exec \"$0\" \"$@\""};
@@ -799,8 +799,8 @@ TEST_F(CliTransaction, AllocationFailureInTheCompilerIsExit1AndNoHang) {
 
 TEST_F(CliTransaction, MemoryLimitRefusesGeneratedRaysBeforeDrawingThem) {
   REFRACT_SKIP_UNDER_SANITIZER_SHADOW();
-  // The issue's case: 2^24 rays under ulimit -v. Before: "out of host memory (the batch is too
-  // large for this machine)" after the allocation failed, or an abort inside LLVM.
+  // 2^24 rays under ulimit -v are refused before they are drawn: not "out of host memory (the
+  // batch is too large for this machine)" after the allocation fails, nor an abort inside LLVM.
   const fs::path out = work_ / "out";
   const CliResult r = run_limited(600000, {"trace", "--generate", std::to_string(1 << 24), "--eta1",
                                            "1", "--eta2", "1.5", "--out", out.string()});
