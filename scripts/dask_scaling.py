@@ -10,9 +10,9 @@ rays, per machine, and the table.
       persisted (unit I and N, I.N < 0, float32, chunks of 2^22 rays), then, each --repeats
       times, with the median kept:
         direct    refract.trace of all the rays in one call, in a worker process (the same
-                  threads as each worker has), the inputs already there: the second of two
-                  calls (the first, which also allocates and touches the engine's buffers for
-                  the size, is kept as "direct, first call");
+                  threads as each worker has), the inputs already there: the median of calls
+                  2-5 (the first, which also allocates and touches the engine's buffers for the
+                  size, is kept as "direct, first call");
         persist   refract.dask.trace(I, N, 1.0, 1.5) with its outputs (T, R, status) persisted
                   on the workers: the trace as a pipeline stage, nothing gathered;
         reduce    the same, reduced to the count of TIR rays and the sum of T (what travels to
@@ -25,9 +25,9 @@ rays, per machine, and the table.
       shipped to the workers.
       Writes DIR/runs.json (every sample, the machine, the command) and DIR/summary.md
       (default docs/results/dask-<date>-<cpu>/).
-  scripts/dask_scaling.py table DIR [--update docs/scaling.md]
-      prints DIR's Markdown table, or replaces the table between <!-- dask-scaling:begin -->
-      and <!-- dask-scaling:end --> in the document.
+  scripts/dask_scaling.py table DIR [DIR ...] [--update docs/scaling.md]
+      prints the Markdown table of each DIR, or replaces what is between
+      <!-- dask-scaling:begin --> and <!-- dask-scaling:end --> in the document with them.
 
 The target (docs/scaling.md): persist at >= 0.7x the direct call's rays per second per worker
 process. Reported, never asserted in a test.
@@ -76,7 +76,8 @@ def make_rays(block_id, rows, seed):
 
 
 def direct_trace(*blocks):
-    """The whole batch in one refract.trace call on this worker's Engine: seconds."""
+    """The whole batch in one refract.trace call on this worker's Engine, five times: the first
+    call's seconds and the median of the other four."""
     import numpy as np
     import refract.dask
     i = np.concatenate([b[0] for b in blocks])
@@ -84,11 +85,11 @@ def direct_trace(*blocks):
     engine = refract.dask.worker_engine()
     engine.trace(i[:4096], n[:4096], 1.0, 1.5)  # the batch program built
     seconds = []
-    for _ in range(2):
+    for _ in range(5):
         start = time.perf_counter()
         engine.trace(i, n, 1.0, 1.5)
         seconds.append(time.perf_counter() - start)
-    return seconds
+    return seconds[0], statistics.median(seconds[1:])
 
 
 def worker_device():
@@ -304,7 +305,7 @@ def main():
                    help="run refract.dask as it was at this commit beside the installed one")
     r.add_argument("--out")
     t = sub.add_parser("table")
-    t.add_argument("folder")
+    t.add_argument("folders", nargs="+")
     t.add_argument("--update")
     args = p.parse_args()
     if args.command == "run":
@@ -312,7 +313,7 @@ def main():
             sys.exit("dask_scaling: --log2-chunk is larger than --log2-rays")
         run(args)
     else:
-        text = table(args.folder)
+        text = "\n\n".join(table(folder) for folder in args.folders)
         if args.update:
             update(args.update, text)
         else:
