@@ -61,28 +61,43 @@ void KernelConfig::check() const {
 }
 
 std::uint64_t KernelConfig::key() const {
-  // Bit fields wide enough for every enumerator (check() keeps values in range).
+  // Every field in a bit field wide enough for its values (check() keeps them in range), the
+  // widths in one list with the fields, in the same order, and their sum checked against the
+  // key's 64 bits at compile time: a field added without room fails to compile instead of
+  // shifting another out of the key.
+  static constexpr int widths[] = {2, 1, 3, 3, 5, 13, 1, int(output_count), 1, 2, 2, 2,
+                                   1, 1, 1, 1, 1, 1,  1};
+  static_assert(
+      [] {
+        int total = 0;
+        for (int w : widths) total += w;
+        return total <= 64;
+      }(),
+      "KernelConfig::key: the fields need more than 64 bits");
+  const std::uint64_t values[] = {static_cast<std::uint64_t>(method),
+                                  static_cast<std::uint64_t>(form),
+                                  static_cast<std::uint64_t>(precision),
+                                  static_cast<std::uint64_t>(layout),
+                                  static_cast<std::uint64_t>(rays_per_item),
+                                  static_cast<std::uint64_t>(prefetch_rays),  // 0 .. 4096
+                                  contiguous_walk ? 1u : 0u,
+                                  outputs.mask(),
+                                  tir_handling ? 1u : 0u,
+                                  static_cast<std::uint64_t>(tir_policy),
+                                  static_cast<std::uint64_t>(fresnel),
+                                  static_cast<std::uint64_t>(indices),
+                                  per_ray_interface ? 1u : 0u,
+                                  conductor ? 1u : 0u,
+                                  absorption ? 1u : 0u,
+                                  effect_wavelength ? 1u : 0u,
+                                  film ? 1u : 0u,
+                                  film_absorbing ? 1u : 0u,
+                                  polarisation ? 1u : 0u};
+  static_assert(sizeof(values) / sizeof(values[0]) == sizeof(widths) / sizeof(widths[0]),
+                "a width for every field of the key");
   std::uint64_t k = 0;
-  auto put = [&k](std::uint64_t value, int bits) { k = (k << bits) | value; };
-  put(static_cast<std::uint64_t>(method), 2);
-  put(static_cast<std::uint64_t>(form), 1);
-  put(static_cast<std::uint64_t>(precision), 3);
-  put(static_cast<std::uint64_t>(layout), 3);
-  put(static_cast<std::uint64_t>(rays_per_item), 5);
-  put(static_cast<std::uint64_t>(prefetch_rays), 13);  // 0 .. 4096
-  put(contiguous_walk ? 1 : 0, 1);
-  put(outputs.mask(), output_count);
-  put(tir_handling ? 1 : 0, 1);
-  put(static_cast<std::uint64_t>(tir_policy), 2);
-  put(static_cast<std::uint64_t>(fresnel), 2);
-  put(static_cast<std::uint64_t>(indices), 2);
-  put(per_ray_interface ? 1 : 0, 1);
-  put(conductor ? 1 : 0, 1);
-  put(absorption ? 1 : 0, 1);
-  put(effect_wavelength ? 1 : 0, 1);
-  put(film ? 1 : 0, 1);
-  put(film_absorbing ? 1 : 0, 1);
-  put(polarisation ? 1 : 0, 1);
+  for (std::size_t i = 0; i < sizeof(widths) / sizeof(widths[0]); ++i)
+    k = (k << widths[i]) | values[i];
   return k;
 }
 

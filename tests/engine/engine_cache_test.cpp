@@ -87,12 +87,18 @@ TEST(ProgramCache, KeysTellEveryFieldApart) {
     c.prefetch_rays = ahead;
     variants.push_back(c);
   }
-  for (int bit = 0; bit < 8; ++bit) {
+  // Every output of the table, and every switch of the configuration, flipped alone.
+  for (const auto& row : output_table) {
     KernelConfig c = base;
-    bool* flags[] = {&c.outputs.transmitted, &c.outputs.reflected,     &c.outputs.status,
-                     &c.outputs.reflectance, &c.outputs.reflectance_s, &c.outputs.reflectance_p,
-                     &c.outputs.eta,         &c.outputs.cos_theta_t};
-    *flags[bit] = !*flags[bit];
+    c.outputs.set(row.id, !c.outputs.has(row.id));
+    variants.push_back(c);
+  }
+  for (bool KernelConfig::*flag :
+       {&KernelConfig::contiguous_walk, &KernelConfig::per_ray_interface, &KernelConfig::conductor,
+        &KernelConfig::absorption, &KernelConfig::effect_wavelength, &KernelConfig::film,
+        &KernelConfig::film_absorbing, &KernelConfig::polarisation}) {
+    KernelConfig c = base;
+    c.*flag = !(c.*flag);
     variants.push_back(c);
   }
   {
