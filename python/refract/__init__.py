@@ -14,9 +14,10 @@ Arrays: directions are C-contiguous (n,3) rows (layout "packed"), (n,4) rows ("x
 0 in outputs) or (3,n) planes ("planar"); (3,3) and (3,4) are rows. The float tiers store float32,
 the double tier float64; inputs of the tier's dtype are read in place on devices that share host
 memory (PoCL on the CPU), float64 inputs under a float tier are rounded to float32 once (a copy, as
-the CLI does). Outputs come back in the inputs' layout, in 64-byte aligned arrays that Python
-owns, or are written into the arrays given with ``out=``. Anything else raises ArgumentError, and
-nothing is written into ``out=``.
+the CLI does), and lists, strided views, Fortran-order and unaligned arrays are read from a
+C-contiguous, aligned copy. Outputs come back in the inputs' layout, in 64-byte aligned arrays
+that Python owns, or are written into the arrays given with ``out=``. Anything else raises
+ArgumentError, and nothing is written into ``out=``.
 """
 
 from __future__ import annotations

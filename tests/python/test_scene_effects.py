@@ -178,7 +178,6 @@ def _bad_calls():
          f"path_length is ({n}, 1) float32; expected (n,), one value per ray"),
         (ABSORBING, {"path_length": path_length[:-1]},
          f"path_length is ({n - 1},) float32; {n} rays need {n} values"),
-        (ABSORBING, {"path_length": np.repeat(path_length, 2)[::2]}, "not C-contiguous"),
         (ABSORBING, {"path_length": list(path_length)}, "path_length is a list, not a NumPy"),
         (POLARISING, {"stokes": stokes[:, :3]},
          f"stokes is ({n}, 3) float32; expected (n,4) rows S0..S3"),
@@ -220,6 +219,18 @@ def test_errors_write_nothing_into_out(engine, case):
     assert message in str(e.value)
     for name in out:
         assert same_bits(out[name], before[name]), name
+
+
+def test_strided_per_ray_inputs_are_read_as_the_arrays_they_stand_for(engine):
+    """A strided view of the path lengths is traced from a C-contiguous copy, as NumPy's
+    np.ascontiguousarray would make it (as for the directions): the same results."""
+    incident, normal, path_length, _ = rays("float", n=300)
+    want = refract.trace(incident, normal, scene=ABSORBING, path_length=path_length)
+    strided = np.repeat(path_length, 2)[::2]
+    assert not strided.flags.c_contiguous
+    got = refract.trace(incident, normal, scene=ABSORBING, path_length=strided)
+    for name in want:
+        assert same_bits(got[name], want[name]), name
 
 
 def test_double_tier_wants_float64_scalars(engine):
