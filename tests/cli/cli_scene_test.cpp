@@ -966,19 +966,17 @@ TEST_P(CliSceneRejects, WithExit2AndNoOutput) {
 
 // The first build of each kernel prints nothing on stderr under --quiet: PoCL passes the
 // compiler's diagnostics there (a kernel with warnings printed "239 warnings generated." on every
-// cold build). A PoCL cache of the test's own starts empty, so every program is compiled here: the
-// plain traces of the three tiers, and a scene with every effect (a conductor, a coating,
-// absorption, dispersion, polarisation) and every output.
+// cold build). A PoCL cache of the test's own starts empty, so every program is compiled here: a
+// plain float trace, and a scene with every effect (a conductor, a coating, absorption,
+// dispersion, polarisation) and every output in float and double. (DeviceHeader.BuildsWithout-
+// Warnings reads the build logs of every tier; this checks the channel the user sees.)
 TEST_F(CliSceneFixture, ColdKernelBuildsPrintNothingUnderQuiet) {
   const EnvChanges cold = {{"POCL_CACHE_DIR", (work_ / "pocl-cache").string()}};
   fs::create_directories(work_ / "pocl-cache");
-  for (const char* precision : {"float", "float-fast", "double"}) {
-    const CliResult r = run({"trace", "--generate", "100", "--eta1", "1", "--eta2", "1.5",
-                             "--precision", precision, "--quiet"},
-                            cold);
-    ASSERT_EQ(r.exit_code, 0) << describe(r);
-    EXPECT_EQ(r.err, "") << precision;
-  }
+  const CliResult plain =
+      run({"trace", "--generate", "100", "--eta1", "1", "--eta2", "1.5", "--quiet"}, cold);
+  ASSERT_EQ(plain.exit_code, 0) << describe(plain);
+  EXPECT_EQ(plain.err, "");
   std::string every;
   for (const auto& row : refract::output_table) {
     if (!every.empty()) every += ',';

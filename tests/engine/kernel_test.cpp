@@ -501,9 +501,11 @@ TEST(Kernels, PrefetchChangesNoResult) {
 }
 
 // The work split decides which work-item traces which rays, never a result: a contiguous walk
-// gives the interleaved launch's bits in every layout and lane width, at sizes below one lane set,
-// around a work-group's worth and beyond one share per work-item (70000 rays on 16 lanes: more
-// than one lane set a work-item on any CPU of up to 17 compute units), with a ragged tail.
+// gives the interleaved launch's bits for one ray and for a lane set of 16 per work-item (the
+// kernel's two paths; the layouts differ only in their loads: an interleaved and a planar one),
+// at sizes below one lane set, around a work-group's worth and beyond one share per work-item
+// (70000 rays on 16 lanes: more than one lane set a work-item on any CPU of up to 17 compute
+// units), with a ragged tail.
 // (run() poisons every output and checks each element was written.)
 TEST(Kernels, WorkSplitChangesNoResult) {
   Engine& engine = shared_engine();
@@ -533,8 +535,8 @@ TEST(Kernels, WorkSplitChangesNoResult) {
             std::string::npos);
   for (std::size_t count : {std::size_t{5}, std::size_t{1001}, std::size_t{70003}}) {
     const Rays rays = random_rays(count, test_seed(15), Precision::float32, true);
-    for (Layout layout : {Layout::packed, Layout::xyzw, Layout::planar})
-      for (int lanes : {1, 4, 16}) {
+    for (Layout layout : {Layout::packed, Layout::planar})
+      for (int lanes : {1, 16}) {
         SCOPED_TRACE(std::string(to_string(layout)) + " r" + std::to_string(lanes) + ", " +
                      std::to_string(count) + " rays");
         RunSpec spec;

@@ -308,15 +308,14 @@ def test_unaligned_arrays_are_copied_and_counted():
 
 def test_cold_kernel_builds_print_nothing_on_stderr(tmp_path):
     """A fresh process with an empty PoCL cache compiles each kernel it traces with: nothing on
-    its stderr (PoCL passes the compiler's diagnostics there, "239 warnings generated." per build
-    before the kernels were made warning-free): the plain tiers and a scene with every effect."""
+    its stderr (PoCL passes the compiler's diagnostics there, "N warnings generated."): a plain
+    trace, and a scene with every effect and output in float and double."""
     code = """
 import numpy as np, refract
 rng = np.random.default_rng(1)
 i = rng.normal(size=(64, 3)); i /= np.linalg.norm(i, axis=1, keepdims=True); i[:, 2] = -abs(i[:, 2])
 n = np.array([0.0, 0.0, 1.0])
-for p in ("float", "float-fast", "double"):
-    refract.trace(i, n, 1.0, 1.5, precision=p)
+refract.trace(i, n, 1.0, 1.5)
 scene = {"materials": {"MgF2": 1.38,
                        "dyed-water": {"index": "water", "absorption": {"kappa": 2e-6}}},
          "interfaces": [{"name": "mirror", "outside": "air", "inside": "gold"},
