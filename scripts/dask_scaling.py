@@ -21,7 +21,7 @@ rays, per machine, and the table.
         empty     a task per chunk that returns its chunk's row count: Dask's own cost per
                   chunk, with no trace.
       With --compare-commit REV, refract.dask as it was at REV (python/refract/dask.py of that
-      commit, saved in DIR) runs beside the installed one in every round ("persist (REV)"),
+      commit, from git) runs beside the installed one in every round ("persist (REV)"),
       shipped to the workers.
       Writes DIR/runs.json (every sample, the machine, the command) and DIR/summary.md
       (default docs/results/dask-<date>-<cpu>/).
@@ -42,6 +42,7 @@ import re
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -223,7 +224,8 @@ def run(args):
     out.mkdir(parents=True, exist_ok=True)
     compare = None
     if args.compare_commit:
-        compare = out / f"dask_at_{args.compare_commit}.py"
+        # In a scratch folder, not DIR: the module is the commit's file, which git keeps.
+        compare = pathlib.Path(tempfile.mkdtemp()) / f"dask_at_{args.compare_commit}.py"
         compare.write_bytes(subprocess.run(
             ["git", "-C", str(ROOT), "show", f"{args.compare_commit}:python/refract/dask.py"],
             check=True, capture_output=True).stdout)
