@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <exception>
 #include <limits>
 #include <map>
@@ -225,6 +226,29 @@ void print_targets(const Report& report, const Options& options) {
         s, name(*best).c_str(), drjit, verdict(drjit, 1.0).c_str(), highway,
         verdict(highway, 0.8).c_str());
   }
+  // The library's own choices with this device's tuning over the generic defaults (the quick
+  // spread's "auto tuned" and "auto untuned" variants, measured in the same rounds).
+  for (int s : sizes) {
+    std::string line;
+    for (const char* layout : {"planar", "packed"}) {
+      auto auto_variant = [&](const char* which) {
+        return fastest(kernels, [&](const Record& r) {
+          return r["log2_rays"] == s && r["layout"] == layout &&
+                 name(r).find(std::string(" auto ") + which) != std::string::npos;
+        });
+      };
+      const Record* tuned = auto_variant("tuned");
+      const Record* untuned = auto_variant("untuned");
+      if (!tuned || !untuned) continue;
+      char part[96];
+      std::snprintf(part, sizeof part, "%s%s %.2f", line.empty() ? "" : ", ", layout,
+                    num(*tuned, "mrays_per_s") / num(*untuned, "mrays_per_s"));
+      line += part;
+    }
+    if (!line.empty())
+      std::printf("  2^%d tuned / untuned (heckbert stable float, the library's choices): %s\n", s,
+                  line.c_str());
+  }
   std::printf(
       "  our speed over the best peer (peer time / our time), fastest variant at each size:\n");
   for (int s : sizes) {
@@ -304,6 +328,14 @@ int run(int argc, char** argv) {
   Record& meta = report.meta();
   meta["command_line"] = options.command_line;
   meta["device"] = device.describe();
+  {
+    // The run's date (UTC), for the tables docs_tables.py writes per machine.
+    const std::time_t now = std::time(nullptr);
+    char date[32];
+    std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+    meta["date_utc"] = date;
+  }
+  meta["tuning"] = engine.tuning().source;
   meta["device_name"] = device.device_name;
   meta["driver_version"] = device.driver_version;
   meta["host_unified_memory"] = device.host_unified_memory;

@@ -8,10 +8,11 @@
 namespace refract_bench {
 
 std::string Variant::label() const {
-  std::string s = std::string(refract::to_string(method)) + " " +
-                  std::string(refract::to_string(form)) + " " +
-                  std::string(refract::to_string(precision)) + " " +
-                  std::string(refract::to_string(layout)) + " r" + std::to_string(rays_per_item);
+  std::string s =
+      std::string(refract::to_string(method)) + " " + std::string(refract::to_string(form)) + " " +
+      std::string(refract::to_string(precision)) + " " + std::string(refract::to_string(layout)) +
+      (rays_per_item == 0 ? std::string(tuned ? " auto tuned" : " auto untuned")
+                          : " r" + std::to_string(rays_per_item));
   if (streaming == refract::TraceOptions::Streaming::always) s += " streamed";
   if (streaming == refract::TraceOptions::Streaming::never) s += " cached";
   if (prefetch_rays >= 0) s += " prefetch " + std::to_string(prefetch_rays);
@@ -48,7 +49,9 @@ namespace {
 //    docs/results/rays-per-item.txt), so that the plot shows what the tier costs, not the width,
 //  * form for Whitted's and the third formula in float (the stability cost of each method),
 //  * the layout: packed, and the compact half and oct32 encodings,
-//  * the stores: cached instead of the library's choice (streaming at 2^24).
+//  * the stores: cached instead of the library's choice (streaming at 2^24),
+//  * the library's own choices (lane count, split, prefetch) with this device's tuning and with
+//    the generic defaults, planar and packed: what `refract tune` (or the database) gains.
 // Keep the --quick help text and docs/benchmark.md in step with this list.
 std::vector<Variant> quick_spread() {
   using refract::Form;
@@ -67,6 +70,12 @@ std::vector<Variant> quick_spread() {
     s.push_back({Method::heckbert, Form::stable, Precision::float32, l, 16});
   s.push_back({Method::heckbert, Form::stable, Precision::float32, Layout::planar, 16,
                refract::TraceOptions::Streaming::never});
+  for (Layout l : {Layout::planar, Layout::packed})
+    for (bool tuned : {true, false}) {
+      Variant v{Method::heckbert, Form::stable, Precision::float32, l, 0};
+      v.tuned = tuned;
+      s.push_back(v);
+    }
   return s;
 }
 
@@ -178,7 +187,9 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
                "Under 2 minutes, what accuracy costs: heckbert textbook and stable at every "
                "precision tier, whitted and other textbook and stable in float, all planar with "
                "16 rays per work-item (8 for double); heckbert stable float r16 also "
-               "packed, half, oct32 and planar with cached stores; 2^16, 2^20 and 2^24 rays, "
+               "packed, half, oct32 and planar with cached stores; heckbert stable float planar "
+               "and packed with the library's choices, tuned and untuned (auto tuned, auto "
+               "untuned); 2^16, 2^20 and 2^24 rays, "
                "peers at every size (--methods, --forms, --precisions, --layouts, "
                "--rays-per-item, --streaming narrow this spread)");
   app.add_flag("!--no-kernel", o.kernels, "Skip the kernel variants (peers and roofline only)");
@@ -328,7 +339,8 @@ bool parse_options(int argc, char** argv, Options& o, int* exit_code) {
       };
       for (const Variant& v : quick_spread())
         if (has(o.methods, v.method) && has(o.forms, v.form) && has(o.precisions, v.precision) &&
-            has(o.layouts, v.layout) && has(o.rays_per_item, v.rays_per_item) &&
+            has(o.layouts, v.layout) &&
+            (v.rays_per_item == 0 || has(o.rays_per_item, v.rays_per_item)) &&
             has(o.streaming, v.streaming))
           for (int p : o.prefetch_rays)
             for (refract::TraceOptions::WorkSplit split : o.work_splits) {

@@ -23,6 +23,9 @@ struct Variant {
   int prefetch_rays = -1;
   /// How the launch shares the rays among work-items (TraceOptions::work_split).
   refract::TraceOptions::WorkSplit work_split = refract::TraceOptions::WorkSplit::automatic;
+  /// The library's choices (rays_per_item 0, prefetch -1, split automatic) with the device's
+  /// tuning (TraceOptions::tuned) or, false, with the generic defaults.
+  bool tuned = true;
 
   refract::TraceOptions trace_options() const {
     refract::TraceOptions o;
@@ -33,12 +36,13 @@ struct Variant {
     o.streaming = streaming;
     o.prefetch_rays = prefetch_rays;
     o.work_split = work_split;
+    o.tuned = tuned;
     return o;
   }
   Storage storage() const { return storage_of(precision); }
   /// "heckbert stable float packed r4", plus " streamed" / " cached" where streaming is forced
   /// and " prefetch N" where the prefetch distance is, " interleaved" / " contiguous" where the
-  /// work split is
+  /// work split is; "auto tuned" / "auto untuned" instead of "rN" for the library's lane count
   std::string label() const;
 };
 

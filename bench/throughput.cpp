@@ -632,7 +632,8 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
       r["method"] = std::string(refract::to_string(v.method));
       r["form"] = std::string(refract::to_string(v.form));
       r["precision"] = std::string(refract::to_string(v.precision));
-      r["rays_per_item"] = v.rays_per_item;
+      r["rays_per_item"] = v.rays_per_item;  // 0: the library's choice ("tuned" says whose)
+      if (v.rays_per_item == 0) r["tuned"] = v.tuned;
       r["streaming"] = v.streaming == refract::TraceOptions::Streaming::always  ? "always"
                        : v.streaming == refract::TraceOptions::Streaming::never ? "never"
                                                                                 : "auto";

@@ -10,7 +10,8 @@ include(GoogleTest)
 set(REFRACT_TEST_DEFINITIONS REFRACT_CLI_PATH="$<TARGET_FILE:refract_cli>"
                              REFRACT_POCL_CACHE_DIR="${PROJECT_BINARY_DIR}/pocl-cache"
                              REFRACT_TEST_CACHE_DIR="${PROJECT_BINARY_DIR}/refract-cache"
-                             REFRACT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+                             REFRACT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+                             REFRACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set(REFRACT_TEST_ENV "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl-cache")
 
 add_library(refract_test_support STATIC support/support.cpp)
@@ -36,7 +37,7 @@ function(refract_add_tests module)
                        LABELS ${arg_LABEL} DISCOVERY_TIMEOUT 120)
 endfunction()
 
-refract_add_tests(engine LABEL opencl)
+refract_add_tests(engine LABEL opencl LIBS nlohmann_json::nlohmann_json)
 refract_add_tests(scene LABEL opencl)
 refract_add_tests(validation LABEL validation)
 refract_add_tests(io LABEL core LIBS refract_io)

@@ -22,6 +22,7 @@
 #include "refract/layout.hpp"
 #include "refract/opencl.hpp"
 #include "refract/outputs.hpp"
+#include "refract/tuning.hpp"
 
 namespace refract {
 
@@ -38,9 +39,10 @@ struct TraceOptions {
   Form form = Form::stable;
   Precision precision = Precision::float32;
   /// Rays per work-item: 1, 4, 8 or 16 consecutive rays in the SIMD lanes of one work-item
-  /// (interleaved layouts go through an in-register transpose). 0 = the library's choice: on CPUs
-  /// 16, or 8 for xyzw and for the double tier (measured fastest on PoCL, docs/benchmark.md); 4
-  /// on other devices.
+  /// (interleaved layouts go through an in-register transpose). 0 = the library's choice: the
+  /// device's tuning (Engine::tuning, <refract/tuning.hpp>) where it has a choice for the
+  /// configuration's family, else the generic default: on CPUs 16, or 8 for xyzw and for the
+  /// double tier (measured fastest on PoCL, docs/benchmark.md); 4 on other devices.
   int rays_per_item = 0;
   /// Streaming (non-temporal) stores of the outputs: they go to memory without being read into
   /// the cache first, which saves a third of the memory traffic of a batch larger than the cache
@@ -71,6 +73,12 @@ struct TraceOptions {
                   ///< (one thread's) streams one contiguous range.
   };
   WorkSplit work_split = WorkSplit::automatic;
+  /// The automatic choices above (rays_per_item 0, prefetch_rays -1, work_split automatic)
+  /// follow the device's tuning (Engine::tuning) where it has a choice for the configuration's
+  /// family; false: the generic defaults, as on an untuned device. The tuned prefetch distance
+  /// and work split apply where the rays per work-item are the tuned ones. No choice changes a
+  /// result.
+  bool tuned = true;
 };
 
 /// Where streaming stores start to pay on a device, from a measurement: the batch kernel (Heckbert,
@@ -360,6 +368,16 @@ class REFRACT_ENGINE_API Engine {
   const StreamingCalibration& streaming_calibration();
   /// Measures again (whatever the environment or the cache say) and rewrites the cache file.
   const StreamingCalibration& calibrate_streaming();
+  /// The tuning the automatic choices follow (find_tuning's, found on first use), or the one the
+  /// last tune() measured.
+  const Tuning& tuning();
+  /// Measures the automatic choices for each family of `options` on this device (interleaved
+  /// rounds, medians; a choice is kept only where it beats the generic defaults by the margin),
+  /// writes them to this device's cache file (keeping other families' choices of a cache file
+  /// of the same kernel source) and uses them from then on. Run the streaming calibration
+  /// (calibrate_streaming) too where the stores' threshold is to be measured again.
+  const Tuning& tune(const TuneOptions& options = {});
+
   /// Whether a launch of `count` rays of this configuration writes with streaming stores under
   /// `mode` (the kernel also needs every output 64-byte aligned and 8 or 16 rays per work-item).
   bool streams(const KernelConfig& config, std::size_t count, TraceOptions::Streaming mode);

@@ -73,18 +73,6 @@ nlohmann::json row_json(const accuracy::Row& r) {
   return j;
 }
 
-template <class T, class Parse>
-std::vector<T> select(const std::vector<std::string>& names, Parse parse, const char* flag,
-                      const char* what, const std::vector<std::string>& choices) {
-  std::vector<T> out;
-  for (const std::string& n : names) {
-    auto v = parse(n);
-    if (!v) throw UsageError(std::string(flag) + ": " + unknown_choice(what, n, choices));
-    out.push_back(*v);
-  }
-  return out;
-}
-
 int run_accuracy(const AccuracyArgs& a) {
   std::vector<std::string> known = hard_cases::family_names();
   known.push_back("standard");
@@ -101,12 +89,13 @@ int run_accuracy(const AccuracyArgs& a) {
     throw UsageError(
         "--json and --csv both choose the format of stdout: give one (and "
         "--out-json FILE / --out-csv FILE for files)");
-  auto methods = select<Method>(a.methods, parse_method, "--methods", "method",
-                                choice_names(Method::heckbert, Method::whitted, Method::other));
-  auto forms = select<Form>(a.forms, parse_form, "--forms", "form",
-                            choice_names(Form::textbook, Form::stable));
-  auto precisions = select<Precision>(a.precisions, parse_precision_flag, "--precisions",
-                                      "precision", precision_spellings());
+  auto methods =
+      parse_choices<Method>(a.methods, parse_method, "--methods", "method",
+                            choice_names(Method::heckbert, Method::whitted, Method::other));
+  auto forms = parse_choices<Form>(a.forms, parse_form, "--forms", "form",
+                                   choice_names(Form::textbook, Form::stable));
+  auto precisions = parse_choices<Precision>(a.precisions, parse_precision_flag, "--precisions",
+                                             "precision", precision_spellings());
   std::vector<accuracy::Variant> variants;
   for (const accuracy::Variant& v : accuracy::all_variants()) {
     auto in = [](const auto& list, auto x) {

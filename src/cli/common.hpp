@@ -145,6 +145,20 @@ CLI::Validator spelling_validator(Parse parse, std::string what, std::vector<std
       description);
 }
 
+/// The values a list flag names (`--methods heckbert,other`), in order; throws UsageError naming
+/// the flag and the nearest spelling for one `parse` does not know.
+template <class T, class Parse>
+std::vector<T> parse_choices(const std::vector<std::string>& names, Parse parse, const char* flag,
+                             const char* what, const std::vector<std::string>& choices) {
+  std::vector<T> out;
+  for (const std::string& n : names) {
+    auto v = parse(n);
+    if (!v) throw UsageError(std::string(flag) + ": " + unknown_choice(what, n, choices));
+    out.push_back(*v);
+  }
+  return out;
+}
+
 // ---- Spellings shared by the subcommands ----
 
 /// --precision and --precisions: the library's spellings (float-fast, float, float-correct,
@@ -166,5 +180,6 @@ std::vector<std::string> choice_names(auto... values) {
 void add_devices_command(CLI::App& app);   ///< `refract devices`, src/cli/devices.cpp
 void add_trace_command(CLI::App& app);     ///< `refract trace`, src/cli/trace.cpp
 void add_accuracy_command(CLI::App& app);  ///< `refract accuracy`, src/cli/accuracy.cpp
+void add_tune_command(CLI::App& app);      ///< `refract tune`, src/cli/tune.cpp
 
 }  // namespace refract::cli

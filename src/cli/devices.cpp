@@ -11,6 +11,7 @@
 #include "refract/device.hpp"
 #include "refract/device_json.hpp"
 #include "refract/error.hpp"
+#include "refract/tuning.hpp"
 
 namespace refract::cli {
 
@@ -25,6 +26,15 @@ std::string device_type(const DeviceInfo& d) {
   if (d.is_gpu) return "GPU";
   if (d.is_accelerator) return "accelerator";
   return "other";
+}
+
+/// Which tuning the device's automatic choices follow (find_tuning), or why none can be read.
+std::string tuning_source(const DeviceInfo& d) {
+  try {
+    return find_tuning(d).source;
+  } catch (const Error& e) {
+    return std::string("none: ") + e.what();
+  }
 }
 
 std::string yes_no(bool b) {
@@ -59,6 +69,7 @@ int run_devices(const DevicesOptions& options) {
       nlohmann::json d = device_json(devices[i]);
       d["library_default"] = i == default_index;
       d["selected"] = i == selected_index.value_or(default_index) && selection_error.empty();
+      d["tuning"] = tuning_source(devices[i]);
       list.push_back(std::move(d));
     }
     std::cout << nlohmann::json{{"devices", list}}.dump(2) << '\n';
@@ -82,7 +93,8 @@ int run_devices(const DevicesOptions& options) {
                 << ", host-unified memory: " << yes_no(d.host_unified_memory)
                 << ", max allocation: " << format_bytes(d.max_alloc_bytes)
                 << ", global memory: " << format_bytes(d.global_memory_bytes)
-                << ", compute units: " << d.compute_units << '\n';
+                << ", compute units: " << d.compute_units << '\n'
+                << "      tuning: " << tuning_source(d) << '\n';
       if (i == default_index && selected_index && *selected_index != default_index)
         std::cout << "      (default, but REFRACT_DEVICE_TYPE/REFRACT_PLATFORM/REFRACT_DEVICE "
                      "select another)\n";
@@ -104,8 +116,9 @@ void add_devices_command(CLI::App& app) {
       "'*' marks the default device (the first CPU device); '>' the one REFRACT_DEVICE_TYPE "
       "(cpu, gpu, accelerator, default, all), REFRACT_PLATFORM and REFRACT_DEVICE select (each "
       "an index, a case-insensitive name substring or, for the platform, a vendor alias such as "
-      "pocl, intel, nvidia, amd), where that is another. Exit code 1 when no OpenCL platform is "
-      "installed.");
+      "pocl, intel, nvidia, amd), where that is another. 'tuning' says where the device's "
+      "automatic choices come from: its cache file (refract tune), the tuning database, or the "
+      "generic defaults. Exit code 1 when no OpenCL platform is installed.");
   sub->add_flag("--json", options->json, "Print the list as one JSON object");
   sub->callback([options] { run_subcommand([&] { return run_devices(*options); }); });
 }

@@ -131,6 +131,7 @@ int main(int argc, char** argv) {
   cli::add_devices_command(app);
   cli::add_trace_command(app);
   cli::add_accuracy_command(app);
+  cli::add_tune_command(app);
   cli::add_scene_command(app);
 
   const std::vector<std::string> args(argv + (argc > 0 ? 1 : 0), argv + argc);

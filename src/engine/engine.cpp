@@ -80,20 +80,31 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   if (options.rays_per_item != 0 && !valid_rays_per_item(options.rays_per_item))
     throw ArgumentError("TraceOptions::rays_per_item is " + std::to_string(options.rays_per_item) +
                         "; it must be 0 (automatic), 1, 4, 8 or 16");
-  c.rays_per_item = options.rays_per_item != 0
-                        ? options.rays_per_item
-                        : automatic_rays_per_item(impl_->info, layout, options.precision,
-                                                  options.method, options.form);
+  // The device's tuned choice for this family, where the caller leaves a knob to the library.
+  std::shared_ptr<const Tuning> tuning;
+  const TunedChoice* tuned = nullptr;
+  if (options.tuned && (options.rays_per_item == 0 || options.prefetch_rays == -1 ||
+                        options.work_split == TraceOptions::WorkSplit::automatic)) {
+    tuning = impl_->current_tuning();
+    tuned = tuning->find({options.method, options.form, options.precision, layout});
+  }
+  c.rays_per_item = options.rays_per_item != 0 ? options.rays_per_item
+                    : tuned                    ? tuned->rays_per_item
+                            : automatic_rays_per_item(impl_->info, layout, options.precision,
+                                                      options.method, options.form);
+  // The tuned prefetch distance and split were measured with the tuned lane count.
+  if (tuned && tuned->rays_per_item != c.rays_per_item) tuned = nullptr;
   if (options.prefetch_rays < -1 || options.prefetch_rays > max_prefetch_rays)
     throw ArgumentError("TraceOptions::prefetch_rays is " + std::to_string(options.prefetch_rays) +
                         "; it must be -1 (automatic) or in [0, " +
                         std::to_string(max_prefetch_rays) + "]");
-  c.prefetch_rays = options.prefetch_rays >= 0
-                        ? options.prefetch_rays
-                        : automatic_prefetch_rays(impl_->info, c.rays_per_item, c.precision);
+  c.prefetch_rays = options.prefetch_rays >= 0 ? options.prefetch_rays
+                    : tuned                    ? tuned->prefetch_rays
+                            : automatic_prefetch_rays(impl_->info, c.rays_per_item, c.precision);
   switch (options.work_split) {
     case TraceOptions::WorkSplit::automatic:
-      c.contiguous_walk = automatic_contiguous_walk(impl_->info, c.precision);
+      c.contiguous_walk =
+          tuned ? tuned->contiguous_walk : automatic_contiguous_walk(impl_->info, c.precision);
       break;
     case TraceOptions::WorkSplit::interleaved:
       c.contiguous_walk = false;

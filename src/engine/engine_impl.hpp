@@ -9,9 +9,14 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
+#include <new>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -21,6 +26,7 @@
 
 #include "refract/engine.hpp"
 #include "refract/error.hpp"
+#include "refract/tuning.hpp"
 
 namespace refract {
 
@@ -105,6 +111,21 @@ struct Engine::Impl {
   // Engine::streaming_calibration: found once, under its own mutex (measuring launches kernels).
   std::mutex calibration_mutex;
   std::optional<StreamingCalibration> calibration;
+  // Engine::tuning: found on first use (find_tuning), replaced by Engine::tune; read by every
+  // config_for, hence shared and swapped under its own mutex.
+  std::mutex tuning_mutex;
+  // Every tuning this Engine has used stays until it goes, so that a reference Engine::tuning
+  // handed out stays valid after a later tune() replaces the current one.
+  std::shared_ptr<const Tuning> tuning;
+  std::vector<std::shared_ptr<const Tuning>> every_tuning;
+  std::shared_ptr<const Tuning> current_tuning() {
+    std::lock_guard lock(tuning_mutex);
+    if (!tuning) {
+      tuning = std::make_shared<const Tuning>(find_tuning(info));
+      every_tuning.push_back(tuning);
+    }
+    return tuning;
+  }
   cl::CommandQueue transfers;  // second queue for overlapped chunk uploads (created on first use)
 
   /// The queue chunked host traces upload on while the main queue computes.
@@ -147,6 +168,34 @@ inline constexpr int max_prefetch_rays = 4096;
 int automatic_prefetch_rays(const DeviceInfo& device, int rays_per_item, Precision precision);
 /// KernelConfig::contiguous_walk when TraceOptions::work_split is automatic.
 bool automatic_contiguous_walk(const DeviceInfo& device, Precision precision);
+
+/// The per-device cache files' folder: REFRACT_CACHE_DIR, else $XDG_CACHE_HOME/refract, else
+/// ~/.cache/refract (empty where none can be named: nothing is cached).
+std::filesystem::path cache_directory();
+/// The part of a cache file's name that names the device and its driver (a hash).
+std::string device_cache_key(const DeviceInfo& d);
+/// FNV-1a of text, as 16 hex digits.
+std::string fnv1a_hex(std::string_view text);
+/// Writes a cache file whole or not at all (beside its name, then renamed); false where it could
+/// not be written, which is not an error (the next run measures again).
+bool write_cache_file(const std::filesystem::path& file, const std::string& text);
+/// Wall-clock seconds f takes; the median of samples.
+double seconds_of(const std::function<void()>& f);
+double median_of(std::vector<double> samples);
+
+/// Host memory for a zero-copy buffer: 4 KiB aligned, so every output starts on a 64-byte line.
+struct AlignedBlock {
+  explicit AlignedBlock(std::size_t bytes)
+      : size((bytes + 4095) / 4096 * 4096),
+        data(static_cast<std::byte*>(std::aligned_alloc(4096, size))) {
+    if (data == nullptr) throw std::bad_alloc();
+  }
+  ~AlignedBlock() { std::free(data); }
+  AlignedBlock(const AlignedBlock&) = delete;
+  AlignedBlock& operator=(const AlignedBlock&) = delete;
+  std::size_t size;
+  std::byte* data;
+};
 
 /// Gives the kernel back to the cache when the launch is done (or failed).
 class KernelLease {

@@ -21,6 +21,69 @@
 
 namespace refract {
 
+std::string device_cache_key(const DeviceInfo& d) {
+  // FNV-1a of the device's description: one cache file per device and driver.
+  const std::string text = d.platform_name + "|" + d.platform_version + "|" + d.device_name + "|" +
+                           d.device_version + "|" + d.driver_version + "|" +
+                           std::to_string(d.compute_units);
+  return fnv1a_hex(text);
+}
+
+std::string fnv1a_hex(std::string_view text) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return hex;
+}
+
+std::filesystem::path cache_directory() {
+  if (const char* d = std::getenv("REFRACT_CACHE_DIR"); d != nullptr && *d != '\0') return d;
+  if (const char* d = std::getenv("XDG_CACHE_HOME"); d != nullptr && *d != '\0')
+    return std::filesystem::path(d) / "refract";
+  if (const char* d = std::getenv("HOME"); d != nullptr && *d != '\0')
+    return std::filesystem::path(d) / ".cache" / "refract";
+  return {};
+}
+
+bool write_cache_file(const std::filesystem::path& file, const std::string& text) {
+  // Written beside its final name, then renamed into place: a reader sees the old file or the
+  // new one, never half of one. A cache that cannot be written is not an error.
+  if (file.empty()) return false;
+  std::error_code ec;
+  std::filesystem::create_directories(file.parent_path(), ec);
+  if (ec) return false;
+  const std::filesystem::path temp =
+      file.string() + ".tmp" +
+      std::to_string(
+          static_cast<unsigned long>(std::chrono::steady_clock::now().time_since_epoch().count()));
+  {
+    std::ofstream out(temp);
+    if (!out) return false;
+    out << text;
+    if (!out.flush()) {
+      out.close();
+      std::filesystem::remove(temp, ec);
+      return false;
+    }
+  }
+  std::filesystem::rename(temp, file, ec);
+  if (!ec) return true;
+  std::filesystem::remove(temp, ec);
+  return false;
+}
+
+double seconds_of(const std::function<void()>& f) {
+  const auto start = std::chrono::steady_clock::now();
+  f();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
 namespace {
 
 /// Launches below this never stream (their time is the launch's, not memory's) and need no
@@ -48,31 +111,10 @@ std::uint64_t launch_bytes(const KernelConfig& c, std::size_t count) {
          count;
 }
 
-/// FNV-1a of the device's description: one cache file per device and driver.
-std::string device_key(const DeviceInfo& d) {
-  const std::string text = d.platform_name + "|" + d.platform_version + "|" + d.device_name + "|" +
-                           d.device_version + "|" + d.driver_version + "|" +
-                           std::to_string(d.compute_units);
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-  return hex;
-}
-
-std::filesystem::path cache_dir() {
-  if (const char* d = std::getenv("REFRACT_CACHE_DIR"); d != nullptr && *d != '\0') return d;
-  if (const char* d = std::getenv("XDG_CACHE_HOME"); d != nullptr && *d != '\0')
-    return std::filesystem::path(d) / "refract";
-  if (const char* d = std::getenv("HOME"); d != nullptr && *d != '\0')
-    return std::filesystem::path(d) / ".cache" / "refract";
-  return {};
-}
-
 std::filesystem::path cache_file(const DeviceInfo& d) {
-  const std::filesystem::path dir = cache_dir();
+  const std::filesystem::path dir = cache_directory();
   if (dir.empty()) return {};
-  return dir / ("streaming-" + device_key(d) + ".txt");
+  return dir / ("streaming-" + device_cache_key(d) + ".txt");
 }
 
 /// The calibration in the cache file, if the file is there, whole and of this device.
@@ -119,67 +161,25 @@ bool read_cache(const std::filesystem::path& file, const DeviceInfo& d, Streamin
   return false;  // no "end": a file cut short
 }
 
-/// Writes the calibration beside its final name, then renames it into place: a reader sees the
-/// old file or the new one, never half of one. A cache that cannot be written is not an error.
+/// Writes the calibration to its cache file (write_cache_file: whole or not at all).
 void write_cache(const std::filesystem::path& file, const DeviceInfo& d,
                  const StreamingCalibration& c) {
-  if (file.empty()) return;
-  std::error_code ec;
-  std::filesystem::create_directories(file.parent_path(), ec);
-  if (ec) return;
-  const std::filesystem::path temp =
-      file.string() + ".tmp" +
-      std::to_string(
-          static_cast<unsigned long>(std::chrono::steady_clock::now().time_since_epoch().count()));
-  {
-    std::ofstream outf(temp);
-    if (!outf) return;
-    outf << kCacheHeader << "\n"
-         << "device " << d.describe() << "\n";
-    outf << "threshold_bytes "
-         << (c.threshold_bytes == StreamingCalibration::never ? std::string("never")
-                                                              : std::to_string(c.threshold_bytes))
-         << "\n";
-    char row[128];
-    for (const auto& p : c.points) {
-      std::snprintf(row, sizeof row, "point %llu %.9g %.9g\n",
-                    static_cast<unsigned long long>(p.bytes), p.ordinary_seconds,
-                    p.streaming_seconds);
-      outf << row;
-    }
-    outf << "end\n";
-    if (!outf.flush()) {
-      std::filesystem::remove(temp, ec);
-      return;
-    }
+  std::ostringstream out;
+  out << kCacheHeader << "\n"
+      << "device " << d.describe() << "\n";
+  out << "threshold_bytes "
+      << (c.threshold_bytes == StreamingCalibration::never ? std::string("never")
+                                                           : std::to_string(c.threshold_bytes))
+      << "\n";
+  char row[128];
+  for (const auto& p : c.points) {
+    std::snprintf(row, sizeof row, "point %llu %.9g %.9g\n",
+                  static_cast<unsigned long long>(p.bytes), p.ordinary_seconds,
+                  p.streaming_seconds);
+    out << row;
   }
-  std::filesystem::rename(temp, file, ec);
-  if (ec) std::filesystem::remove(temp, ec);
-}
-
-/// Host memory for a zero-copy buffer: 4 KiB aligned, so every output starts on a 64-byte line.
-struct AlignedBlock {
-  explicit AlignedBlock(std::size_t bytes)
-      : size((bytes + 4095) / 4096 * 4096),
-        data(static_cast<std::byte*>(std::aligned_alloc(4096, size))) {
-    if (data == nullptr) throw std::bad_alloc();
-  }
-  ~AlignedBlock() { std::free(data); }
-  AlignedBlock(const AlignedBlock&) = delete;
-  AlignedBlock& operator=(const AlignedBlock&) = delete;
-  std::size_t size;
-  std::byte* data;
-};
-
-double seconds_of(const std::function<void()>& f) {
-  const auto start = std::chrono::steady_clock::now();
-  f();
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
+  out << "end\n";
+  write_cache_file(file, out.str());
 }
 
 StreamingCalibration measure_streaming(Engine& engine, Engine::Impl& impl);
@@ -319,8 +319,8 @@ StreamingCalibration measure_streaming(Engine& engine, Engine::Impl& impl) {
     }
     StreamingCalibration::Point point;
     point.bytes = 49 * static_cast<std::uint64_t>(count);
-    point.ordinary_seconds = median(t_ordinary);
-    point.streaming_seconds = median(t_streaming);
+    point.ordinary_seconds = median_of(t_ordinary);
+    point.streaming_seconds = median_of(t_streaming);
     c.points.push_back(point);
   }
   // The smallest size from which streaming wins at every size measured.

@@ -766,8 +766,8 @@ TEST_F(CliDevices, JsonListsTheDevices) {
   for (std::size_t i = 0; i < devices.size(); ++i) {
     const nlohmann::json& d = j["devices"][i];
     // Each entry is the library's device-information record, every field under its name, plus
-    // the list's own two facts.
-    std::set<std::string> names = {"library_default", "selected"};
+    // the list's own facts: the default, the selection and which tuning applies.
+    std::set<std::string> names = {"library_default", "selected", "tuning"};
     for (const refract::DeviceField& f : refract::device_record(devices[i]))
       names.insert(std::string(f.name));
     std::set<std::string> keys;
@@ -784,7 +784,75 @@ TEST_F(CliDevices, JsonListsTheDevices) {
                                                                       : "custom");
     EXPECT_EQ(d["description"], devices[i].describe());
     EXPECT_EQ(d["library_default"], i == default_index);
+    EXPECT_EQ(d["tuning"], refract::find_tuning(devices[i]).source);
   }
+}
+
+// ---- refract tune ----
+
+using CliTune = CliFixture;
+
+TEST_F(CliTune, WritesTheCacheFileAndADatabaseEntry) {
+  const fs::path cache = root_ / "cache", entry = work_ / "entry.json";
+  const EnvChanges env = {{"REFRACT_CACHE_DIR", cache.string()}, {"REFRACT_TUNING", std::nullopt}};
+  const CliResult r = run({"tune",
+                           "--precisions",
+                           "float",
+                           "--forms",
+                           "stable",
+                           "--layouts",
+                           "planar",
+                           "--cache-rays",
+                           "4096",
+                           "--memory-rays",
+                           "16384",
+                           "--rounds",
+                           "1",
+                           "--no-streaming-calibration",
+                           "--out-json",
+                           entry.string(),
+                           "--name",
+                           "test-machine",
+                           "--results",
+                           "docs/results/x.json",
+                           "--device-contains",
+                           "pthread,EPYC"},
+                          env);
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  EXPECT_NE(r.out.find("heckbert stable float planar"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("tuning: measured (cache " + cache.string()), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("refract: heckbert stable float planar: r"), std::string::npos) << r.err;
+  nlohmann::json j;
+  ASSERT_NO_THROW(j = nlohmann::json::parse(slurp(entry)));
+  EXPECT_EQ(j["name"], "test-machine");
+  EXPECT_EQ(j["results"], "docs/results/x.json");
+  EXPECT_EQ(j["device_contains"], (std::vector<std::string>{"pthread", "EPYC"}));
+  EXPECT_EQ(j["platform_contains"], engine().device().platform_name);
+  ASSERT_EQ(j["choices"].size(), 1u);
+  EXPECT_EQ(j["choices"][0]["precision"], "float");
+  // The cache file is what `refract devices` then reports.
+  const CliResult devices = run({"devices", "--json"}, env);
+  ASSERT_EQ(devices.exit_code, 0) << describe(devices);
+  EXPECT_NE(devices.out.find("\"tuning\": \"cache " + cache.string()), std::string::npos)
+      << devices.out;
+}
+
+TEST_F(CliTune, RefusesBadListsAndSizesBeforeMeasuring) {
+  const fs::path cache = root_ / "cache";
+  const EnvChanges env = {{"REFRACT_CACHE_DIR", cache.string()}};
+  CliResult r = run({"tune", "--layouts", "planr"}, env);
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("--layouts: unknown layout 'planr'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("did you mean planar"), std::string::npos) << r.err;
+  r = run({"tune", "--cache-rays", "100000", "--memory-rays", "1000"}, env);
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("--memory-rays (1000) must be at least --cache-rays (100000)"),
+            std::string::npos)
+      << r.err;
+  r = run({"tune", "--name", "x"}, env);
+  EXPECT_EQ(r.exit_code, 2) << describe(r);
+  EXPECT_NE(r.err.find("give --out-json FILE"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(cache)) << "nothing measured, nothing written";
 }
 
 TEST_F(CliDevices, NoPlatformIsExit1WithInstallationAdvice) {

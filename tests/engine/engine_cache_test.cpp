@@ -135,10 +135,13 @@ TEST(ProgramCache, AutomaticRaysPerItemFollowsTheLayoutOnCpus) {
   Engine engine;
   if (!engine.device().is_cpu) GTEST_SKIP() << "the measured table is for CPU devices";
   const Outputs all;
+  // The generic defaults (a tuned device's choices are TuningTest's).
+  TraceOptions untuned;
+  untuned.tuned = false;
   if (engine.device().platform_name.find("Intel") != std::string::npos) {
     // Intel's runtime: one ray per work-item but for the textbook forms of Heckbert's and the
     // third formula (docs/results/intel-rays-per-item-2026-12-25/).
-    TraceOptions o;
+    TraceOptions o = untuned;
     for (const Method m : {Method::heckbert, Method::whitted, Method::other})
       for (const Form f : {Form::textbook, Form::stable})
         for (const Precision p : {Precision::float32, Precision::float64}) {
@@ -148,12 +151,12 @@ TEST(ProgramCache, AutomaticRaysPerItemFollowsTheLayoutOnCpus) {
         }
     return;
   }
-  EXPECT_EQ(engine.config_for({}, Layout::planar, all).rays_per_item, 16);
-  EXPECT_EQ(engine.config_for({}, Layout::oct32, all).rays_per_item, 16);
-  EXPECT_EQ(engine.config_for({}, Layout::packed, all).rays_per_item, 16);
-  EXPECT_EQ(engine.config_for({}, Layout::xyzw, all).rays_per_item, 8);
-  EXPECT_EQ(engine.config_for({}, Layout::half, all).rays_per_item, 16);
-  TraceOptions dbl;
+  EXPECT_EQ(engine.config_for(untuned, Layout::planar, all).rays_per_item, 16);
+  EXPECT_EQ(engine.config_for(untuned, Layout::oct32, all).rays_per_item, 16);
+  EXPECT_EQ(engine.config_for(untuned, Layout::packed, all).rays_per_item, 16);
+  EXPECT_EQ(engine.config_for(untuned, Layout::xyzw, all).rays_per_item, 8);
+  EXPECT_EQ(engine.config_for(untuned, Layout::half, all).rays_per_item, 16);
+  TraceOptions dbl = untuned;
   dbl.precision = Precision::float64;
   EXPECT_EQ(engine.config_for(dbl, Layout::planar, all).rays_per_item, 8);
   // Double arithmetic on float storage measured faster at 16 lanes (docs/benchmark.md).

@@ -185,14 +185,7 @@ __kernel void user(__global const float* i, __global const float* n, __global fl
 })";
   cl::Program program(engine.context(), source);
   program.build("-cl-std=CL1.2");
-  std::mt19937_64 rng(test_seed(43));
-  Rays rays;
-  for (int k = 0; k < 512; ++k) {
-    Vec3<double> nn = random_unit(rng), ii = random_unit(rng);
-    if (dot(ii, nn) > 0) ii = -ii;
-    rays.push(ii, nn);
-  }
-  rays = rays.rounded_to_float();
+  const Rays rays = random_entering_rays(512, test_seed(43));
   std::vector<float> hi = as_float(rays.incident), hn = as_float(rays.normal);
   const cl::Context& ctx = engine.context();
   cl::Buffer bi(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, hi.size() * 4, hi.data());

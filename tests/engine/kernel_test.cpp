@@ -467,12 +467,14 @@ TEST(Kernels, PrefetchChangesNoResult) {
   Engine& engine = shared_engine();
   if (engine.device().is_cpu &&
       engine.device().platform_name.find("Oclgrind") == std::string::npos) {
-    const KernelConfig automatic = engine.config_for(TraceOptions{}, Layout::planar, Outputs{});
+    TraceOptions untuned;  // the generic defaults (a tuned device's choices are TuningTest's)
+    untuned.tuned = false;
+    const KernelConfig automatic = engine.config_for(untuned, Layout::planar, Outputs{});
     EXPECT_EQ(automatic.prefetch_rays, 64);
     // and the kernel is built with it
     EXPECT_NE(automatic.build_options().find("-DREFRACT_PREFETCH_RAYS=64"), std::string::npos)
         << automatic.build_options();
-    TraceOptions float8, double8;
+    TraceOptions float8 = untuned, double8 = untuned;
     float8.rays_per_item = 8;
     double8.precision = Precision::float64;
     EXPECT_EQ(engine.config_for(float8, Layout::planar, Outputs{}).prefetch_rays, 0);
@@ -512,7 +514,7 @@ TEST(Kernels, WorkSplitChangesNoResult) {
   TraceOptions contiguous;
   contiguous.work_split = TraceOptions::WorkSplit::contiguous;
   EXPECT_TRUE(engine.config_for(contiguous, Layout::planar, Outputs{}).contiguous_walk);
-  // The library's choice: on PoCL's CPU device contiguous for the float tiers, interleaved for
+  // The generic default: on PoCL's CPU device contiguous for the float tiers, interleaved for
   // mixed and double; interleaved elsewhere.
   const bool pocl_cpu =
       engine.device().is_cpu &&
@@ -521,6 +523,7 @@ TEST(Kernels, WorkSplitChangesNoResult) {
                       Precision::mixed, Precision::float64}) {
     TraceOptions automatic;
     automatic.precision = p;
+    automatic.tuned = false;  // the generic defaults (a tuned device's choices are TuningTest's)
     const bool float_tier = p != Precision::mixed && p != Precision::float64;
     EXPECT_EQ(engine.config_for(automatic, Layout::planar, Outputs{}).contiguous_walk,
               pocl_cpu && float_tier)

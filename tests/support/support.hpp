@@ -88,6 +88,20 @@ struct Rays {
   }
 };
 
+/// n rays with unit normals in every direction and unit incident directions towards the surface
+/// (I·N < 0: entering medium 2), rounded to float (what the float-storage tiers receive).
+inline Rays random_entering_rays(std::size_t n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  Rays rays;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec3<double> normal = random_unit(rng);
+    Vec3<double> incident = random_unit(rng);
+    if (dot(incident, normal) > 0) incident = -incident;
+    rays.push(incident, normal);
+  }
+  return rays.rounded_to_float();
+}
+
 /// Results as packed xyz doubles (converted from the storage type) and status bytes.
 struct Results {
   std::vector<double> transmitted, reflected;
