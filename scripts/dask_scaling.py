@@ -25,9 +25,9 @@ rays, per machine, and the table.
       shipped to the workers.
       Writes DIR/runs.json (every sample, the machine, the command) and DIR/summary.md
       (default docs/results/dask-<date>-<cpu>/).
-  scripts/dask_scaling.py table DIR [DIR ...] [--update docs/scaling.md]
-      prints the Markdown table of each DIR, or replaces what is between
-      <!-- dask-scaling:begin --> and <!-- dask-scaling:end --> in the document with them.
+  scripts/dask_scaling.py table DIR [DIR ...]
+      prints the Markdown table of each DIR; scripts/docs_tables.py write puts them into
+      docs/scaling.md for every machine of docs/results/machines.json.
 
 The target (docs/scaling.md): persist at >= 0.7x the direct call's rays per second per worker
 process. Reported, never asserted in a test.
@@ -46,7 +46,6 @@ import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-BEGIN, END = "<!-- dask-scaling:begin -->", "<!-- dask-scaling:end -->"
 TARGET = 0.7
 
 
@@ -284,16 +283,6 @@ def table(folder):
     return "\n".join(lines)
 
 
-def update(doc, text):
-    path = pathlib.Path(doc)
-    body = path.read_text()
-    if BEGIN not in body or END not in body:
-        sys.exit(f"dask_scaling: {doc} has no {BEGIN} ... {END} markers")
-    head, rest = body.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    path.write_text(f"{head}{BEGIN}\n{text}\n{END}{tail}")
-
-
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -308,18 +297,13 @@ def main():
     r.add_argument("--out")
     t = sub.add_parser("table")
     t.add_argument("folders", nargs="+")
-    t.add_argument("--update")
     args = p.parse_args()
     if args.command == "run":
         if args.log2_chunk > args.log2_rays:
             sys.exit("dask_scaling: --log2-chunk is larger than --log2-rays")
         run(args)
     else:
-        text = "\n\n".join(table(folder) for folder in args.folders)
-        if args.update:
-            update(args.update, text)
-        else:
-            print(text)
+        print("\n\n".join(table(folder) for folder in args.folders))
 
 
 if __name__ == "__main__":
