@@ -95,7 +95,7 @@ constexpr bool leaving(T i_dot_n) {
 /// The exact sign (-1, 0 or +1) of a·b for finite 3-vectors of float or double values, with no
 /// rounded dot product: the sign the kernels decide a ray's side from (kernels/types/vec3.cl,
 /// refract_dot3_positive). A rounded I·N of a near-grazing ray (|I·N| < ~u |I||N|) has the wrong
-/// sign, or 0, for many such rays (docs/accuracy.md, "Before and after"). NaN and infinite
+/// sign, or 0, for many such rays (docs/results/stable-forms-before-after.md). NaN and infinite
 /// components give 0 (such rays are invalid input whatever their side).
 REFRACT_ENGINE_API int dot_sign(const double (&a)[3], const double (&b)[3]);
 
