@@ -206,7 +206,7 @@ def speed_sources(manifest):
 def speed_tables(manifest):
     out = []
     for quick, sources in speed_sources(manifest):
-        out += [f"#### {machine_line(sources[0])}", ""]
+        out += [f"### {machine_line(sources[0])}", ""]
         out += ["Heckbert's formula against the third, kernel-only Mrays/s, planar float, 16 rays "
                 "per work-item (the note: either is fastest, depending on the relative speed of "
                 "division):", "",
