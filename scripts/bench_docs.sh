@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Reruns every benchmark whose figures docs/benchmark.md and docs/overview.md quote, one after another,
-# into docs/results/<name>.txt and .json (the command line is the first line of each log), and
-# redraws docs/images/accuracy_cost.png from the full accuracy/cost run. About 30 minutes on the
-# 2-core development machine. Run it on an otherwise idle machine: every figure is a ratio
-# measured within one run's interleaved rounds, but an idle machine keeps the rounds comparable.
+# Reruns every benchmark whose results docs/results/ keeps, one after another, into
+# docs/results/<name>.txt and .json (the command line is the first line of each log), then
+# rewrites the docs' tables and docs/images/accuracy_cost.png from them (scripts/docs_tables.py
+# write). About 30 minutes on a 2-core machine. Run it on an otherwise idle machine: every figure
+# is a ratio measured within one run's interleaved rounds, but an idle machine keeps the rounds
+# comparable.
 #   bash scripts/bench_docs.sh            # everything
 #   bash scripts/bench_docs.sh quick sizes # only the runs named
 set -euo pipefail
@@ -56,9 +57,7 @@ for name in "${order[@]}"; do
   mv "$out/$name.txt.tmp" "$out/$name.txt"
   tail -1 "$out/$name.txt"
 done
-if [[ " ${order[*]} " == *" all-2e24 "* ]]; then
-  /usr/bin/python3 bench/plot_accuracy_cost.py "$out/all-2e24.json" -o docs/images/accuracy_cost.png
-fi
 if [[ " ${order[*]} " == *" quick "* ]]; then
   /usr/bin/python3 bench/plot_accuracy_cost.py "$out/quick.json" -o "$out/quick_accuracy_cost.png"
 fi
+/usr/bin/python3 scripts/docs_tables.py write
