@@ -303,6 +303,37 @@ def dask_scaling(manifest):
     return "\n\n".join(table(str(ROOT / path)) for path in per_machine(manifest, "dask", "Dask run"))
 
 
+def knobs(c):
+    s = f"r{c['rays_per_item']} {c['work_split']}"
+    return s + (f" prefetch {c['prefetch_rays']}" if c["prefetch_rays"] else "")
+
+
+def tuning(manifest):
+    """Each machine's `refract tune --out-json` entry: the choice per family against the generic
+    defaults, with the untuned/tuned time ratio of the tuner's own confirming rounds."""
+    out = []
+    for m in manifest["machines"]:
+        path = existing(m.get("tuning"), f"{m['name']}'s tuning")
+        if not path:
+            continue
+        entry = read_json(path)
+        target = re.search(r"HSTR: \S+?-(\S+)\)", entry.get("device", ""))
+        target = target.group(1) if target else "?"
+        date = date_of({}, path)
+        out += [f"`{path}` (`{entry['name']}`: PoCL target `{target}`, {isa_of(target)}, {date}; "
+                f"{entry['sizes'][0]} and {entry['sizes'][1]} rays):", "",
+                "| family | tuned choice | untuned / tuned, in cache | from memory |",
+                "|---|---|---:|---:|"]
+        for c in entry["choices"]:
+            family = f"{c['method']} {c['form']} {c['precision']} {c['layout']}"
+            u, t = c["untuned_seconds"], c["tuned_seconds"]
+            same = u == t
+            out.append(f"| {family} | {knobs(c)}{' (the generic default)' if same else ''} | "
+                       f"{u[0] / t[0]:.2f} | {u[1] / t[1]:.2f} |")
+        out.append("")
+    return "\n".join(out) if out else "No machine has a tuning run yet."
+
+
 # (document, block name) -> the function of the manifest that makes the block's text.
 BLOCKS = {
     ("docs/accuracy.md", "accuracy-targets"): accuracy_targets,
@@ -311,6 +342,7 @@ BLOCKS = {
     ("docs/overview.md", "speed-glance"): speed_glance,
     ("docs/benchmark.md", "speed-per-machine"): speed_tables,
     ("docs/benchmark.md", "stability-cost"): stability_cost,
+    ("docs/benchmark.md", "tuning"): tuning,
     ("docs/scaling.md", "dask-scaling"): dask_scaling,
 }
 MARKER = re.compile(r"<!-- ([a-z0-9-]+):begin -->\n(.*?)<!-- \1:end -->", re.S)

@@ -23,8 +23,10 @@
 //    T and R are zero vectors.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -105,22 +107,96 @@ inline bool leaving(const double (&incident)[3], const double (&normal)[3]) {
   return dot_sign(incident, normal) > 0;
 }
 
-REFRACT_ENGINE_API std::string_view to_string(Status s);
-REFRACT_ENGINE_API std::string_view to_string(TirPolicy t);
-REFRACT_ENGINE_API std::string_view to_string(FresnelModel f);
-REFRACT_ENGINE_API std::string_view to_string(Dispersion d);
-REFRACT_ENGINE_API std::optional<TirPolicy> parse_tir_policy(std::string_view s);
-REFRACT_ENGINE_API std::optional<FresnelModel> parse_fresnel(std::string_view s);
-REFRACT_ENGINE_API std::optional<Dispersion> parse_dispersion(std::string_view s);
-REFRACT_ENGINE_API std::string_view to_string(Method m);
-REFRACT_ENGINE_API std::string_view to_string(Form f);
-/// Command-line spelling: "float-fast", "float", "float-correct", "mixed", "double".
-REFRACT_ENGINE_API std::string_view to_string(Precision p);
+// ---- Names: one table per enumeration, for printing and parsing alike ----
 
-REFRACT_ENGINE_API std::optional<Method> parse_method(std::string_view s);
-REFRACT_ENGINE_API std::optional<Form> parse_form(std::string_view s);
+/// A value of an enumeration and its name (the CLI's, the scene format's and Python's spelling).
+template <class E>
+struct NamedValue {
+  E value;
+  std::string_view name;
+};
+
+inline constexpr NamedValue<Status> status_names[] = {
+    {Status::refracted, "refracted"},
+    {Status::total_internal_reflection, "total_internal_reflection"},
+    {Status::invalid_input, "invalid_input"}};
+inline constexpr NamedValue<Method> method_names[] = {
+    {Method::heckbert, "heckbert"}, {Method::whitted, "whitted"}, {Method::other, "other"}};
+inline constexpr NamedValue<Form> form_names[] = {{Form::textbook, "textbook"},
+                                                  {Form::stable, "stable"}};
+/// The tiers' command-line spellings; parse_precision takes NumPy's "float32" and "float64" too.
+inline constexpr NamedValue<Precision> precision_names[] = {
+    {Precision::float_fast, "float-fast"},
+    {Precision::float32, "float"},
+    {Precision::float_correct, "float-correct"},
+    {Precision::mixed, "mixed"},
+    {Precision::float64, "double"}};
+inline constexpr NamedValue<TirPolicy> tir_policy_names[] = {
+    {TirPolicy::flag, "flag"}, {TirPolicy::zero, "zero"}, {TirPolicy::reflect, "reflect"}};
+inline constexpr NamedValue<FresnelModel> fresnel_names[] = {{FresnelModel::none, "none"},
+                                                             {FresnelModel::schlick, "schlick"},
+                                                             {FresnelModel::exact, "exact"}};
+inline constexpr NamedValue<Dispersion> dispersion_names[] = {
+    {Dispersion::none, "none"}, {Dispersion::formula, "formula"}, {Dispersion::table, "table"}};
+
+/// The value named s in `table`.
+template <class E, std::size_t N>
+constexpr std::optional<E> value_in(const NamedValue<E> (&table)[N], std::string_view s) {
+  for (const NamedValue<E>& e : table)
+    if (e.name == s) return e.value;
+  return std::nullopt;
+}
+
+/// The table of names of each enumeration above, by type (empty for other types).
+template <class E>
+inline constexpr std::span<const NamedValue<E>> names_of_type{};
+template <>
+inline constexpr std::span<const NamedValue<Status>> names_of_type<Status> = status_names;
+template <>
+inline constexpr std::span<const NamedValue<Method>> names_of_type<Method> = method_names;
+template <>
+inline constexpr std::span<const NamedValue<Form>> names_of_type<Form> = form_names;
+template <>
+inline constexpr std::span<const NamedValue<Precision>> names_of_type<Precision> = precision_names;
+template <>
+inline constexpr std::span<const NamedValue<TirPolicy>> names_of_type<TirPolicy> = tir_policy_names;
+template <>
+inline constexpr std::span<const NamedValue<FresnelModel>> names_of_type<FresnelModel> =
+    fresnel_names;
+template <>
+inline constexpr std::span<const NamedValue<Dispersion>> names_of_type<Dispersion> =
+    dispersion_names;
+
+/// The name of a Status, Method, Form, Precision (the command-line spelling: "float-fast",
+/// "float", "float-correct", "mixed", "double"), TirPolicy, FresnelModel or Dispersion.
+template <class E>
+requires(!names_of_type<E>.empty()) constexpr std::string_view to_string(E v) {
+  for (const NamedValue<E>& e : names_of_type<E>)
+    if (e.value == v) return e.name;
+  return "unknown";
+}
+
+inline std::optional<TirPolicy> parse_tir_policy(std::string_view s) {
+  return value_in(tir_policy_names, s);
+}
+inline std::optional<FresnelModel> parse_fresnel(std::string_view s) {
+  return value_in(fresnel_names, s);
+}
+inline std::optional<Dispersion> parse_dispersion(std::string_view s) {
+  return value_in(dispersion_names, s);
+}
+inline std::optional<Method> parse_method(std::string_view s) {
+  return value_in(method_names, s);
+}
+inline std::optional<Form> parse_form(std::string_view s) {
+  return value_in(form_names, s);
+}
 /// A tier's name as to_string gives it, or "float32" / "float64" (the storage types' names, as
-/// NumPy spells them) for float and double.
-REFRACT_ENGINE_API std::optional<Precision> parse_precision(std::string_view s);
+/// NumPy spells the dtypes) for float and double.
+inline std::optional<Precision> parse_precision(std::string_view s) {
+  if (s == "float32") return Precision::float32;
+  if (s == "float64") return Precision::float64;
+  return value_in(precision_names, s);
+}
 
 }  // namespace refract

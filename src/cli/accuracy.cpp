@@ -90,10 +90,8 @@ int run_accuracy(const AccuracyArgs& a) {
         "--json and --csv both choose the format of stdout: give one (and "
         "--out-json FILE / --out-csv FILE for files)");
   auto methods =
-      parse_choices<Method>(a.methods, parse_method, "--methods", "method",
-                            choice_names(Method::heckbert, Method::whitted, Method::other));
-  auto forms = parse_choices<Form>(a.forms, parse_form, "--forms", "form",
-                                   choice_names(Form::textbook, Form::stable));
+      parse_choices<Method>(a.methods, parse_method, "--methods", "method", names_of(method_names));
+  auto forms = parse_choices<Form>(a.forms, parse_form, "--forms", "form", names_of(form_names));
   auto precisions = parse_choices<Precision>(a.precisions, parse_precision_flag, "--precisions",
                                              "precision", precision_spellings());
   std::vector<accuracy::Variant> variants;

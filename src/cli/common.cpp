@@ -362,6 +362,12 @@ std::string unknown_choice(std::string_view what, std::string_view value,
          "'; expected one of: " + join(choices) + did_you_mean(value, choices);
 }
 
+std::vector<std::string> layout_names() {
+  std::vector<std::string> names;
+  for (const LayoutInfo& l : layout_table) names.emplace_back(l.name);
+  return names;
+}
+
 std::optional<Precision> parse_precision_flag(std::string_view s) {
   return parse_precision(s);  // float32 and float64 included
 }

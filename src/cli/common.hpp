@@ -170,9 +170,19 @@ std::vector<std::string> precision_spellings();
 /// "float-fast, float (alias float32), float-correct, mixed, double (alias float64)".
 std::string precision_help();
 
-/// The spellings of an enumeration's values, for messages: choice_names(Method::heckbert, ...).
+/// The spellings of some of an enumeration's values, for messages: choice_names(
+/// FresnelModel::exact, FresnelModel::schlick).
 std::vector<std::string> choice_names(auto... values) {
   return {std::string(to_string(values))...};
+}
+/// --layout and --layouts: every layout of refract::layout_table.
+std::vector<std::string> layout_names();
+/// Every name of an enumeration's table (method_names, ...), in the table's order.
+template <class E, std::size_t N>
+std::vector<std::string> names_of(const NamedValue<E> (&table)[N]) {
+  std::vector<std::string> out;
+  for (const NamedValue<E>& e : table) out.emplace_back(e.name);
+  return out;
 }
 
 // Subcommand registration: each subcommand lives in its own file and adds itself to the app

@@ -56,13 +56,6 @@ CLI::Validator ray_count_validator() {
       "");
 }
 
-/// --layout: every layout of refract::layout_table.
-std::vector<std::string> layout_names() {
-  std::vector<std::string> names;
-  for (const LayoutInfo& l : layout_table) names.emplace_back(l.name);
-  return names;
-}
-
 /// --fresnel: the models that compute reflectances (none is what leaving reflectances out gives).
 std::optional<FresnelModel> parse_fresnel_flag(std::string_view s) {
   const std::optional<FresnelModel> f = parse_fresnel(s);
@@ -213,10 +206,9 @@ void add_trace_command(CLI::App& app) {
                       "Comma-separated outputs to write, from: " + std::string(output_names_list()))
           ->type_name("LIST");
   sub->add_option("--method", args->method, "Refraction formula (default heckbert)")
-      ->check(spelling_validator(parse_method, "method",
-                                 choice_names(Method::heckbert, Method::whitted, Method::other)));
+      ->check(spelling_validator(parse_method, "method", names_of(method_names)));
   sub->add_option("--form", args->form, "Algebraic form (default stable)")
-      ->check(spelling_validator(parse_form, "form", choice_names(Form::textbook, Form::stable)));
+      ->check(spelling_validator(parse_form, "form", names_of(form_names)));
   sub->add_option(
          "--precision", args->precision,
          "Precision tier: " + precision_help() + " (default float); all but double store float32")

@@ -43,15 +43,12 @@ std::string knobs(const TunedChoice& c) {
 
 int run_tune(const TuneArgs& a) {
   TuneOptions o;
-  o.methods = parse_choices<Method>(a.methods, parse_method, "--methods", "method",
-                                    choice_names(Method::heckbert, Method::whitted, Method::other));
-  o.forms = parse_choices<Form>(a.forms, parse_form, "--forms", "form",
-                                choice_names(Form::textbook, Form::stable));
+  o.methods =
+      parse_choices<Method>(a.methods, parse_method, "--methods", "method", names_of(method_names));
+  o.forms = parse_choices<Form>(a.forms, parse_form, "--forms", "form", names_of(form_names));
   o.precisions = parse_choices<Precision>(a.precisions, parse_precision_flag, "--precisions",
                                           "precision", precision_spellings());
-  o.layouts = parse_choices<Layout>(
-      a.layouts, parse_layout, "--layouts", "layout",
-      choice_names(Layout::packed, Layout::xyzw, Layout::planar, Layout::half, Layout::oct32));
+  o.layouts = parse_choices<Layout>(a.layouts, parse_layout, "--layouts", "layout", layout_names());
   o.rounds = a.rounds;
   o.cache_rays = a.cache_rays;
   o.memory_rays = a.memory_rays;
