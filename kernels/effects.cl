@@ -1,6 +1,7 @@
 // refract: the effects a ray's interface adds after refraction (trace_rays.cl), one lane set at a
 // time, each compiled in only where its build option is set (REFRACT_CONDUCTOR,
-// REFRACT_ABSORPTION; kernels/effect_tables.cl gives the per-ray values). Conventions as in
+// REFRACT_ABSORPTION, REFRACT_FILM: the effects of effects.h that read the effect table;
+// kernels/effect_tables.cl gives the per-ray values). Conventions as in
 // trace_rays.cl: I towards the surface, N into the interface's outside (eta1), which is where
 // light meets a conductor from.
 

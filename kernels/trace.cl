@@ -10,7 +10,7 @@
 //
 // The program is put together by the host from the pieces this build needs (batch_program_source,
 // src/engine/kernel_source.cpp), in this order:
-//   types/refract_types.h, orientation.h, outputs.h, layouts/vector_io.cl
+//   types/refract_types.h, orientation.h, outputs.h, effects.h, layouts/vector_io.cl
 //   the lane sets 1 (one ray: the tail) and REFRACT_RAYS_PER_ITEM (unless 1), each: types/lanes.h,
 //     types/vec3.cl, layouts/octahedral.cl, formulas/*.cl, trace_rays.cl, the layout's file
 //     (layouts/<layout>.cl, from layout_table), outputs.cl
@@ -38,14 +38,12 @@
 //   REFRACT_INDICES, REFRACT_PER_RAY_INTERFACE  where the indices come from (indices.cl)
 //   REFRACT_METHOD_NAME, REFRACT_ANY_LENGTH, REFRACT_NO_TIR, REFRACT_TIR_POLICY,
 //   REFRACT_FRESNEL        the formula and the effects (trace_rays.cl)
-//   REFRACT_CONDUCTOR, REFRACT_ABSORPTION, REFRACT_FILM, REFRACT_EFFECT_WAVELENGTH  the interfaces' own
-//                          effects (effect_tables.cl, effects.cl: in the program only where one
-//                          of the first three is set)
-//   REFRACT_FILM_ABSORBING with REFRACT_FILM: the coatings' complex characteristic matrices
-//                          (absorbing layers, coated conductors; effect_tables.cl)
-//   REFRACT_POLARISATION   the Stokes vectors of R and T (polarisation.cl, in the program only
-//                          where it is set; here under #if, so a program without it has none of
-//                          its code)
+//   REFRACT_CONDUCTOR, REFRACT_ABSORPTION, REFRACT_EFFECT_WAVELENGTH, REFRACT_FILM,
+//   REFRACT_FILM_ABSORBING, REFRACT_POLARISATION  the effects of the table in effects.h, one
+//                          macro per row (effect_tables.cl and effects.cl are in the program only
+//                          where an effect that reads the effect table is set; polarisation.cl
+//                          only with REFRACT_POLARISATION, here under #if, so a program without it
+//                          has none of its code)
 //   REFRACT_FAST, REFRACT_COMPUTE_DOUBLE, REFRACT_STORAGE_DOUBLE  the precision tier
 //                          (refract_types.h)
 //   REFRACT_PREFETCH_RAYS  how many rays ahead of its own a work-item prefetches I and N
@@ -58,9 +56,9 @@
 // write their outputs with streaming stores where every output is 64-byte aligned (and with
 // ordinary whole-vector stores there otherwise; vector_io.cl, REFRACT_STORE_*).
 
-// Whether the interfaces add effects of their own (a conductor, absorption): then effect_tables.cl
-// and effects.cl are part of the program (batch_program_source), and nothing of them otherwise.
-#define REFRACT_EFFECTS (REFRACT_CONDUCTOR || REFRACT_ABSORPTION || REFRACT_FILM)
+// REFRACT_READS_EFFECT_TABLE (effects.h): whether an effect of this build reads the interfaces'
+// effect table (a conductor, absorption, a film): then effect_tables.cl and effects.cl are part of
+// the program (batch_program_source), and nothing of them otherwise.
 
 // Whether every ray sees the kernel's eta1 and eta2 (one interface, no dispersion): then the
 // formula's index terms are computed from the arguments, once for each side of the surface (work
@@ -92,7 +90,7 @@ REFRACT_INLINE void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_rea
   refract_real e1, e2;
   int bad = ray_indices(k, interface_index, wavelength, interfaces, interface_count, eta1, eta2,
                         &e1, &e2);
-#if REFRACT_EFFECTS
+#if REFRACT_READS_EFFECT_TABLE
   // The interface's effects (effect_tables.cl, effects.cl): a wavelength outside their table
   // makes the ray invalid before it is traced.
   refract_ray_effects fx =
@@ -123,7 +121,7 @@ REFRACT_INLINE void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_rea
 #if REFRACT_POLARISATION
   // The Stokes vectors of R and T (polarisation.cl): only in a program that has them.
   interface_amplitudes_x1 own = bare_amplitudes_x1();
-#if REFRACT_EFFECTS
+#if REFRACT_READS_EFFECT_TABLE
   own.metal = fx.conductor ? -1 : 0;
   own.metal_n = fx.metal_n;
   own.metal_k = fx.metal_k;
@@ -202,7 +200,7 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
         e2 = refract_vload_v(0, a2);
         bad = refract_int_mask_v(refract_vload_v(0, b));
       }
-#if REFRACT_EFFECTS
+#if REFRACT_READS_EFFECT_TABLE
       // The interfaces' effects, gathered ray by ray like the indices.
       refract_real metal_n[REFRACT_RAYS_PER_ITEM], metal_k[REFRACT_RAYS_PER_ITEM],
           alpha_out[REFRACT_RAYS_PER_ITEM], alpha_in[REFRACT_RAYS_PER_ITEM],
@@ -278,7 +276,7 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
         st3[j] = (refract_real)stokes_s3[first + j];
       }
       REFRACT_FN(interface_amplitudes) own = REFRACT_FN(bare_amplitudes)();
-#if REFRACT_EFFECTS
+#if REFRACT_READS_EFFECT_TABLE
       own.metal = refract_int_mask_v(refract_vload_v(0, metal));
       own.metal_n = refract_vload_v(0, metal_n);
       own.metal_k = refract_vload_v(0, metal_k);

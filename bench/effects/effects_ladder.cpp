@@ -235,11 +235,11 @@ int main(int argc, char** argv) {
       fx.interface_count = 4;
       bytes[i] += 4;
     }
-    if (s.conductor || s.absorption || s.film) {
+    fx.conductor = s.conductor;
+    fx.absorption = s.absorption;
+    fx.film = s.film;
+    if (reads_effect_table(fx)) {
       // n, k of the conductor at each ray's wavelength (which the ray now carries).
-      fx.conductor = s.conductor;
-      fx.absorption = s.absorption;
-      fx.film = s.film;
       fx.effect_wavelength = true;
       fx.effect_table = b.effect_table;
       batch.wavelength.buffer = b.wavelength;

@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "refract/effect_flags.hpp"
 #include "refract/export.hpp"
 #include "refract/outputs.hpp"
 #include "refract/scene.hpp"
@@ -41,25 +42,10 @@ struct Effects {
   Dispersion dispersion = Dispersion::none;
   /// More than one interface: each ray carries the index of its interface.
   bool per_ray_interfaces = false;
-  /// Some interface has a conductor (metal) inside: its rays are reflected only (status 1, T as
-  /// the TIR policy says) with the conductor's complex-index Fresnel reflectance (a coated
-  /// conductor: its coating's, film_absorbing); rays from inside the metal are invalid
-  /// (status 2).
-  bool conductor = false;
-  /// transmittance is an output: Beer-Lambert exp(-alpha d) over each ray's path_length.
-  bool absorption = false;
-  /// A conductor's n, k or an absorption varies over the rays' wavelengths: the kernel reads
-  /// each ray's wavelength for them (even where the indices are fixed).
-  bool effect_wavelength = false;
-  /// Thin-film coatings change an output listed (a reflectance), or transmittance_s/_p are
-  /// listed: the characteristic-matrix R and T of each coated interface.
-  bool film = false;
-  /// With film: some coated interface has an absorbing layer (a metal, a dielectric with
-  /// absorption) or a conductor inside: complex characteristic matrices (explained under "film").
-  bool film_absorbing = false;
-  /// Some stokes_* output is listed: the Stokes vectors of R and T from each ray's incident
-  /// Stokes vector (stokes_s0..s3), by the Mueller matrices of the bare dielectric interface.
-  bool polarisation = false;
+  /// The effects of the table in <refract/effects.h> (conductor, absorption, effect_wavelength,
+  /// film, film_absorbing, polarisation), one bool each named as its row, in table order: what
+  /// each does is said there, why a scene needs it in Explained::reasons.
+  REFRACT_EFFECT_MEMBERS
 
   /// Whether the rays carry a wavelength the kernel reads (dispersion, or the effects above).
   bool needs_wavelength() const { return dispersion != Dispersion::none || effect_wavelength; }

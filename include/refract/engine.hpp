@@ -18,6 +18,7 @@
 
 #include "refract/conventions.hpp"
 #include "refract/device.hpp"
+#include "refract/effect_flags.hpp"
 #include "refract/export.hpp"
 #include "refract/layout.hpp"
 #include "refract/opencl.hpp"
@@ -113,23 +114,9 @@ struct REFRACT_ENGINE_API KernelConfig {
   FresnelModel fresnel = FresnelModel::none;
   IndexSource indices = IndexSource::arguments;
   bool per_ray_interface = false;  ///< Rays carry an index into the interface table.
-  /// Conductor (metal) interfaces: their rays are reflected only, with the complex-index
-  /// Fresnel reflectance (EffectInputs::conductor).
-  bool conductor = false;
-  /// Beer-Lambert absorption: the transmittance output over the per-ray path_length.
-  bool absorption = false;
-  /// The effect table is read at each ray's wavelength (a conductor's n, k or an absorption
-  /// that varies with it).
-  bool effect_wavelength = false;
-  /// Thin-film coatings: the characteristic-matrix reflectance and transmittance (s, p) of
-  /// coated interfaces, and transmittance_s/_p.
-  bool film = false;
-  /// With film: complex characteristic matrices, for absorbing layers (metals, absorbing
-  /// dielectrics) and coatings on conductors; without it the lossless real form.
-  bool film_absorbing = false;
-  /// Polarisation: the Stokes vectors of R and T (the stokes_reflected_*/stokes_transmitted_*
-  /// outputs) from each ray's stokes_s0..s3 (kernels/polarisation.cl).
-  bool polarisation = false;
+  /// The effects of the table in <refract/effects.h>, one bool each named as its row (conductor,
+  /// absorption, effect_wavelength, film, film_absorbing, polarisation), in table order.
+  REFRACT_EFFECT_MEMBERS
   bool operator==(const KernelConfig&) const = default;
   /// The OpenCL build options that select this configuration.
   std::string build_options() const;
@@ -242,25 +229,30 @@ struct EffectInputs {
   IndexSource indices = IndexSource::arguments;
   cl::Buffer interfaces;  ///< The interface table, in the tier's arithmetic type.
   std::uint32_t interface_count = 0;
-  /// Some interface is a conductor: its rays get status 1 (no transmitted ray; T as the TIR
-  /// policy says) and the conductor's Fresnel reflectance; rays from inside it status 2.
-  bool conductor = false;
-  /// Beer-Lambert absorption over the batch's path_length: the transmittance output.
-  bool absorption = false;
-  /// The effect table depends on the wavelength: the batch's wavelength is read for it.
-  bool effect_wavelength = false;
-  /// Thin-film coatings on some interfaces (their layers in the effect table), and the
-  /// transmittance_s/_p outputs.
-  bool film = false;
-  /// With film: some coating has an absorbing layer or a conductor inside (complex matrices).
-  bool film_absorbing = false;
-  /// Polarisation: the Stokes vectors of R and T from the batch's stokes_s0..s3 (the
-  /// stokes_reflected_* and stokes_transmitted_* outputs; bare dielectric interfaces).
-  bool polarisation = false;
+  /// The effects of the table in <refract/effects.h>, one bool each named as its row (conductor,
+  /// absorption, effect_wavelength, film, film_absorbing, polarisation), in table order. The
+  /// per-ray inputs they read (path_length, wavelength, stokes_s0..s3) are inputs of the batch.
+  REFRACT_EFFECT_MEMBERS
   /// The effect table (kernels/effect_tables.cl), in the tier's arithmetic type, with one
-  /// entry per interface (interface_count, or 1): needed with conductor or absorption.
+  /// entry per interface (interface_count, or 1): needed where an effect reads it
+  /// (reads_effect_table: conductor, absorption, film).
   cl::Buffer effect_table;
 };
+
+/// The per-ray inputs a trace reads, and that its batch gives exactly: I and N; the wavelength
+/// where the indices are dispersive (IndexSource formula or table); the interface index where
+/// the rays carry one; the inputs of the effects on (effect_mask; the table in
+/// <refract/effects.h>).
+inline PerInput<bool> inputs_read(IndexSource indices, bool per_ray_interface,
+                                  std::uint32_t effects) {
+  PerInput<bool> read;
+  const std::uint32_t by_effects = effect_inputs(effects);
+  for (const auto& row : input_table) read[row.id] = row.default_on || (by_effects & bit(row.id));
+  read.wavelength =
+      read.wavelength || indices == IndexSource::formula || indices == IndexSource::table;
+  read.interface_index = per_ray_interface;
+  return read;
+}
 
 /// Time spent building programs, for reports (cold: first build in this process).
 struct BuildStats {

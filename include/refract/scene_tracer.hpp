@@ -104,10 +104,15 @@ class REFRACT_SCENE_API SceneTracer {
  private:
   SceneTracer(Engine& engine, scene::Scene scene, std::optional<effects::Explained> analysis,
               const TraceOptions& options, bool everything);
-  /// The effect table of kernels/effect_tables.cl (conductors, absorption), at fixed_nm or,
-  /// where per_wavelength, over the scene's wavelength range.
+  /// The effect table of kernels/effect_tables.cl (conductors, absorption, coatings), at fixed_nm
+  /// or, where per_wavelength, over the scene's wavelength range.
   std::vector<double> effect_table(double fixed_nm, bool per_wavelength) const;
-  /// Checks that exactly the per-ray inputs and outputs the scene uses are present.
+  /// The per-ray inputs the scene's kernel reads (inputs_read over its effects).
+  PerInput<bool> inputs() const;
+  /// Checks that exactly the per-ray inputs the scene reads are given (missing ones only where
+  /// `rays`: a host batch of no rays needs no arrays).
+  void check_inputs(const PerInput<bool>& given, bool rays) const;
+  /// The same, and exactly the outputs the scene writes.
   void check_present(const PerInput<bool>& inputs, const Outputs& outputs, std::size_t n) const;
 
   Engine* engine_;

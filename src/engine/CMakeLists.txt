@@ -5,6 +5,7 @@
 file(GLOB REFRACT_KERNELS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kernels/*.cl
      ${PROJECT_SOURCE_DIR}/kernels/*.h ${PROJECT_SOURCE_DIR}/kernels/*/*.cl
      ${PROJECT_SOURCE_DIR}/kernels/*/*.h ${PROJECT_SOURCE_DIR}/include/refract/outputs.h
+     ${PROJECT_SOURCE_DIR}/include/refract/effects.h
      ${PROJECT_SOURCE_DIR}/include/refract/orientation.h)
 # The top level's device header (refract_device.h) is generated from the same files.
 set(REFRACT_KERNELS ${REFRACT_KERNELS} PARENT_SCOPE)
@@ -12,7 +13,7 @@ set(REFRACT_EMBEDDED ${PROJECT_BINARY_DIR}/generated/embedded_kernels.cpp)
 add_custom_command(
   OUTPUT ${REFRACT_EMBEDDED}
   COMMAND ${CMAKE_COMMAND} -DOUT=${REFRACT_EMBEDDED} -DKERNEL_DIR=${PROJECT_SOURCE_DIR}/kernels
-          "-DSHARED_HEADERS=${PROJECT_SOURCE_DIR}/include/refract/outputs.h\;${PROJECT_SOURCE_DIR}/include/refract/orientation.h" -P
+          "-DSHARED_HEADERS=${PROJECT_SOURCE_DIR}/include/refract/outputs.h\;${PROJECT_SOURCE_DIR}/include/refract/effects.h\;${PROJECT_SOURCE_DIR}/include/refract/orientation.h" -P
           ${PROJECT_SOURCE_DIR}/cmake/embed_kernels.cmake
   DEPENDS ${REFRACT_KERNELS} ${PROJECT_SOURCE_DIR}/cmake/embed_kernels.cmake
   COMMENT "Embedding OpenCL kernels")

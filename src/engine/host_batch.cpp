@@ -175,12 +175,7 @@ void Engine::trace(const HostBatch& h, double eta1, double eta2, const EffectInp
   check_per_ray_values(h, present);
   // Rejects inconsistent effects and bad options before anything runs. An empty batch has no
   // per-ray arrays to give: it is checked as if it held those the effects read.
-  if (n == 0) {
-    present.wavelength = fx.indices == IndexSource::formula || fx.indices == IndexSource::table ||
-                         fx.effect_wavelength;
-    present.path_length = fx.absorption;
-    present.stokes_s0 = present.stokes_s1 = present.stokes_s2 = present.stokes_s3 = fx.polarisation;
-  }
+  if (n == 0) present = inputs_read(fx.indices, present.interface_index, effect_mask(fx));
   (void)config_for(options, layout, n > 0 ? outs : Outputs{}, fx, present);
   if (n == 0) return;
 

@@ -43,21 +43,23 @@ void KernelConfig::check() const {
     throw ArgumentError(
         "KernelConfig::per_ray_interface needs indices from an interface or dispersion table, "
         "not IndexSource::arguments");
-  if (outputs.transmittance && !absorption)
-    throw ArgumentError("KernelConfig: the transmittance output needs absorption");
-  if ((outputs.transmittance_s || outputs.transmittance_p) && !film)
-    throw ArgumentError("KernelConfig: transmittance_s and transmittance_p need film");
-  if (outputs.any_stokes() != polarisation)
-    throw ArgumentError(polarisation
-                            ? "KernelConfig::polarisation computes the stokes_reflected_* and "
-                              "stokes_transmitted_* outputs: give at least one"
-                            : "KernelConfig: the stokes_* outputs need polarisation");
-  if (film_absorbing && !film)
-    throw ArgumentError("KernelConfig::film_absorbing is a kind of film: it needs film");
-  if (effect_wavelength && !conductor && !absorption && !film)
+  // The table's rules for every effect: the outputs only it computes are listed only with it,
+  // and an effect that refines others (film_absorbing, effect_wavelength) has one of them on.
+  const std::uint32_t effects = effect_mask(*this);
+  for (const auto& row : output_table)
+    if (const EffectInfo* e = effect_computing(row.id);
+        e && outputs.has(row.id) && !(effects & bit(e->id)))
+      throw ArgumentError("KernelConfig: the " + std::string(row.name) + " output needs " +
+                          std::string(e->name));
+  for (const EffectInfo& row : effect_table_rows)
+    if ((effects & bit(row.id)) && row.needs != 0 && !(effects & row.needs))
+      throw ArgumentError("KernelConfig::" + std::string(row.name) + " needs " +
+                          effect_names(row.needs));
+  // Polarisation computes only Stokes vectors: a build with it and none of them is refused.
+  if (polarisation && !outputs.any_stokes())
     throw ArgumentError(
-        "KernelConfig::effect_wavelength reads the effect table, which only conductor and "
-        "absorption have");
+        "KernelConfig::polarisation computes the stokes_reflected_* and stokes_transmitted_* "
+        "outputs: give at least one");
 }
 
 std::uint64_t KernelConfig::key() const {
@@ -65,8 +67,9 @@ std::uint64_t KernelConfig::key() const {
   // widths in one list with the fields, in the same order, and their sum checked against the
   // key's 64 bits at compile time: a field added without room fails to compile instead of
   // shifting another out of the key.
-  static constexpr int widths[] = {2, 1, 3, 3, 5, 13, 1, int(output_count), 1, 2, 2, 2,
-                                   1, 1, 1, 1, 1, 1,  1};
+  // The effects of the table are one field, a bit each (effect_mask).
+  static constexpr int widths[] = {
+      2, 1, 3, 3, 5, 13, 1, int(output_count), 1, 2, 2, 2, 1, int(effect_count)};
   static_assert(
       [] {
         int total = 0;
@@ -87,12 +90,7 @@ std::uint64_t KernelConfig::key() const {
                                   static_cast<std::uint64_t>(fresnel),
                                   static_cast<std::uint64_t>(indices),
                                   per_ray_interface ? 1u : 0u,
-                                  conductor ? 1u : 0u,
-                                  absorption ? 1u : 0u,
-                                  effect_wavelength ? 1u : 0u,
-                                  film ? 1u : 0u,
-                                  film_absorbing ? 1u : 0u,
-                                  polarisation ? 1u : 0u};
+                                  effect_mask(*this)};
   static_assert(sizeof(values) / sizeof(values[0]) == sizeof(widths) / sizeof(widths[0]),
                 "a width for every field of the key");
   std::uint64_t k = 0;
@@ -125,12 +123,8 @@ std::string KernelConfig::build_options() const {
   o += number("FRESNEL", fresnel);
   o += number("INDICES", indices);
   o += flag("PER_RAY_INTERFACE", per_ray_interface);
-  o += flag("CONDUCTOR", conductor);
-  o += flag("ABSORPTION", absorption);
-  o += flag("EFFECT_WAVELENGTH", effect_wavelength);
-  o += flag("FILM", film);
-  o += flag("FILM_ABSORBING", film_absorbing);
-  o += flag("POLARISATION", polarisation);
+  for (const EffectInfo& row : effect_table_rows)
+    o += flag(row.macro_name, (effect_mask(*this) & bit(row.id)) != 0);
   switch (precision) {
     case Precision::float_fast:
       // What -cl-fast-relaxed-math means by the specification, spelled out: Intel's CPU runtime

@@ -122,11 +122,12 @@ std::string batch_program_source(const KernelConfig& config) {
   std::string s = "#define REFRACT_BATCH_PROGRAM 1\n";
   s += kQuietAbiPush;  // the whole program: nothing of it is a user's
   for (std::string_view f :
-       {"types/refract_types.h", "orientation.h", "outputs.h", "layouts/vector_io.cl"})
+       {"types/refract_types.h", "orientation.h", "outputs.h", "effects.h", "layouts/vector_io.cl"})
     s += with_line_marker(f);
   // Lane set 1 always (one-ray builds and the tail of the others), then the work-item's width.
-  // The interfaces' own effects (a conductor, absorption) only where the build has them.
-  const bool effects = config.conductor || config.absorption || config.film;
+  // The effect table's reader and the effects it feeds only where an effect of the build reads
+  // the table (include/refract/effects.h).
+  const bool effects = reads_effect_table(config);
   // Polarisation (the Stokes vectors of R and T) likewise only where it is asked for.
   std::vector<std::string_view> files = {"trace_rays.cl", layout_file, "outputs.cl"};
   if (effects) files.push_back("effects.cl");

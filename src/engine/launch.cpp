@@ -104,48 +104,50 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
   c.fresnel = fx.fresnel;
   c.indices = fx.indices;
   c.per_ray_interface = present.interface_index;
-  c.conductor = fx.conductor;
-  c.absorption = fx.absorption;
-  c.effect_wavelength = fx.effect_wavelength;
-  c.film = fx.film;
-  c.film_absorbing = fx.film_absorbing;
-  c.polarisation = fx.polarisation;
-  if ((fx.conductor || fx.absorption || fx.film) && fx.effect_table() == nullptr)
-    throw ArgumentError(
-        "conductor, absorption and film need the effect table (EffectInputs::effect_table)");
+  copy_effects(c, fx);
+  const std::uint32_t effects = effect_mask(fx);
+  if (reads_effect_table(effects) && fx.effect_table() == nullptr)
+    throw ArgumentError(effect_names(effects & effects_reading_table) +
+                        " need the effect table (EffectInputs::effect_table)");
   if ((outputs.transmittance_s || outputs.transmittance_p) &&
       (!fx.film || fx.fresnel != FresnelModel::exact))
     throw ArgumentError(
         "transmittance_s and transmittance_p need EffectInputs::film and FresnelModel::exact");
-  if (fx.effect_wavelength && !fx.conductor && !fx.absorption && !fx.film)
-    throw ArgumentError(
-        "EffectInputs::effect_wavelength is set but neither conductor nor absorption reads the "
-        "effect table");
-  if (fx.effect_wavelength && !present.wavelength)
-    throw ArgumentError(
-        "the effect table depends on the wavelength (EffectInputs::effect_wavelength): the "
-        "batch needs its wavelength");
-  if (outputs.transmittance && !fx.absorption)
-    throw ArgumentError("the transmittance output needs EffectInputs::absorption");
-  if (fx.absorption != present.path_length)
-    throw ArgumentError(fx.absorption ? "absorption needs the batch's path_length (one per ray)"
-                                      : "the batch has a path_length but absorption is off");
+  for (const auto& row : output_table)
+    if (const EffectInfo* e = effect_computing(row.id);
+        e && outputs.has(row.id) && !(effects & bit(e->id)))
+      throw ArgumentError("the " + std::string(row.name) +
+                          " output needs EffectInputs::" + std::string(e->name));
+  for (const EffectInfo& row : effect_table_rows)
+    if ((effects & bit(row.id)) && row.needs != 0 && !(effects & row.needs))
+      throw ArgumentError("EffectInputs::" + std::string(row.name) + " is set but needs " +
+                          effect_names(row.needs));
+  // The per-ray inputs the effects read (the table's inputs column), given exactly when read.
+  const bool dispersive = fx.indices == IndexSource::formula || fx.indices == IndexSource::table;
+  for (const auto& row : input_table) {
+    if (row.default_on || row.id == Input::interface_index) continue;
+    const EffectInfo* reader = effect_reading(effects, row.id);
+    const bool read = reader != nullptr || (row.id == Input::wavelength && dispersive);
+    if (read && !present[row.id])
+      throw ArgumentError(
+          reader == nullptr
+              ? "dispersion (IndexSource formula or table) needs the batch's wavelength"
+              : "EffectInputs::" + std::string(reader->name) + " needs the batch's " +
+                    std::string(row.name) + " (one per ray)");
+    if (!read && present[row.id])
+      throw ArgumentError(
+          row.id == Input::wavelength
+              ? "the batch has a wavelength but the indices do not depend on it (IndexSource "
+                "arguments or interfaces) and no effect reads it"
+              : "the batch has a " + std::string(row.name) + " but no effect reads it");
+  }
+  // What absorption and polarisation compute is all they add: each needs an output of its own.
   if (fx.absorption && !outputs.transmittance)
     throw ArgumentError("EffectInputs::absorption computes the transmittance output: give it");
-  const bool stokes_in =
-      present.stokes_s0 && present.stokes_s1 && present.stokes_s2 && present.stokes_s3;
-  if (fx.polarisation !=
-          (present.stokes_s0 || present.stokes_s1 || present.stokes_s2 || present.stokes_s3) ||
-      (fx.polarisation && !stokes_in))
-    throw ArgumentError(fx.polarisation
-                            ? "polarisation needs the batch's stokes_s0, stokes_s1, stokes_s2 "
-                              "and stokes_s3 (one each per ray)"
-                            : "the batch has a Stokes vector but polarisation is off");
-  if (fx.polarisation != outputs.any_stokes())
-    throw ArgumentError(fx.polarisation
-                            ? "EffectInputs::polarisation computes the stokes_reflected_*/"
-                              "stokes_transmitted_* outputs: give at least one"
-                            : "the stokes_* outputs need EffectInputs::polarisation");
+  if (fx.polarisation && !outputs.any_stokes())
+    throw ArgumentError(
+        "EffectInputs::polarisation computes the stokes_reflected_*/stokes_transmitted_* "
+        "outputs: give at least one");
   if (fx.tir_policy == TirPolicy::flag)
     throw ArgumentError(
         "EffectInputs::tir_policy is flag, a scene's policy: a kernel takes TirPolicy::zero "
@@ -161,13 +163,6 @@ KernelConfig Engine::config_for(const TraceOptions& options, Layout layout, Outp
     throw ArgumentError(
         "per-ray indices need the interface table (EffectInputs::interfaces and "
         "interface_count)");
-  const bool dispersive = fx.indices == IndexSource::formula || fx.indices == IndexSource::table;
-  if (dispersive && !present.wavelength)
-    throw ArgumentError("dispersion (IndexSource formula or table) needs the batch's wavelength");
-  if (!dispersive && present.wavelength && !fx.effect_wavelength)
-    throw ArgumentError(
-        "the batch has a wavelength but the indices do not depend on it (IndexSource "
-        "arguments or interfaces)");
   if (present.interface_index && fx.indices == IndexSource::arguments)
     throw ArgumentError(
         "the batch's interface_index needs an interface table (IndexSource interfaces, formula "

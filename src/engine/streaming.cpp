@@ -37,13 +37,7 @@ constexpr const char* kCacheHeader = "refract streaming calibration 1";
 
 std::uint64_t launch_bytes(const KernelConfig& c, std::size_t count) {
   // The inputs such a launch reads: the rays, and the per-ray inputs its effects take.
-  PerInput<bool> present;
-  for (const auto& row : input_table) present[row.id] = row.default_on;
-  present.wavelength =
-      c.indices == IndexSource::formula || c.indices == IndexSource::table || c.effect_wavelength;
-  present.interface_index = c.per_ray_interface;
-  present.path_length = c.absorption;
-  present.stokes_s0 = present.stokes_s1 = present.stokes_s2 = present.stokes_s3 = c.polarisation;
+  const PerInput<bool> present = inputs_read(c.indices, c.per_ray_interface, effect_mask(c));
   return static_cast<std::uint64_t>(bytes_per_ray(c.layout, c.precision, present, c.outputs)) *
          count;
 }

@@ -371,11 +371,8 @@ std::string value_of(const Effects& e, std::string_view name) {
   if (name == "fresnel") return std::string(to_string(e.fresnel));
   if (name == "dispersion") return std::string(to_string(e.dispersion));
   if (name == "per_ray_interfaces") return on(e.per_ray_interfaces);
-  if (name == "conductor") return on(e.conductor);
-  if (name == "absorption") return on(e.absorption);
-  if (name == "film") return on(e.film);
-  if (name == "effect_wavelength") return on(e.effect_wavelength);
-  if (name == "polarisation") return on(e.polarisation);
+  for (const EffectInfo& row : effect_table_rows)
+    if (name == row.name) return on((effect_mask(e) & bit(row.id)) != 0);
   throw Error("no effect named '" + std::string(name) + "'");
 }
 

@@ -54,12 +54,7 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   effects_.fresnel = fx.fresnel;
   needs_interface_index_ = fx.per_ray_interfaces;
   needs_wavelength_ = fx.needs_wavelength();
-  effects_.conductor = fx.conductor;
-  effects_.absorption = fx.absorption;
-  effects_.effect_wavelength = fx.effect_wavelength;
-  effects_.film = fx.film;
-  effects_.film_absorbing = fx.film_absorbing;
-  effects_.polarisation = fx.polarisation;
+  copy_effects(effects_, fx);
 
   // The indices: one pair as arguments, a constant pair per interface, or per-ray dispersion
   // (src/scene/index_table.cpp, also what fuzz_scene_tracer exercises).
@@ -83,7 +78,7 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
     effects_.interface_count = static_cast<std::uint32_t>(scene_.interfaces.size());
     effects_.interfaces = upload(table);
   }
-  if (fx.conductor || fx.absorption || fx.film) {
+  if (reads_effect_table(fx)) {
     effects_.effect_table = upload(effect_table(fixed_nm, fx.effect_wavelength));
     // The kernel bounds per-ray interface indices by interface_count.
     effects_.interface_count = static_cast<std::uint32_t>(scene_.interfaces.size());
@@ -163,16 +158,7 @@ std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_waveleng
 }
 
 KernelConfig SceneTracer::config() const {
-  PerInput<bool> present{true,
-                         true,
-                         needs_wavelength_,
-                         needs_interface_index_,
-                         effects_.absorption,
-                         effects_.polarisation,
-                         effects_.polarisation,
-                         effects_.polarisation,
-                         effects_.polarisation};
-  return engine_->config_for(options_, Layout::packed, outputs_, effects_, present);
+  return engine_->config_for(options_, Layout::packed, outputs_, effects_, inputs());
 }
 
 void SceneTracer::warm_up() {
@@ -185,30 +171,47 @@ std::optional<std::pair<double, double>> SceneTracer::fixed_indices() const {
   return std::pair<double, double>{static_cast<float>(eta1_), static_cast<float>(eta2_)};
 }
 
+PerInput<bool> SceneTracer::inputs() const {
+  PerInput<bool> read =
+      inputs_read(effects_.indices, needs_interface_index_, effect_mask(effects_));
+  read.wavelength = read.wavelength || needs_wavelength_;
+  return read;
+}
+
+void SceneTracer::check_inputs(const PerInput<bool>& given, bool rays) const {
+  const PerInput<bool> wanted = inputs();
+  for (const auto& row : input_table) {
+    if (row.default_on) continue;
+    // Why the scene reads it: dispersion or several interfaces, else the effect that reads it.
+    std::string name(row.name), why;
+    if (row.id == Input::wavelength) {
+      name = "wavelength_nm";
+      why = "has dispersive materials and rays that carry a wavelength";
+    } else if (row.id == Input::interface_index) {
+      why = "has several interfaces";
+    } else if (const EffectInfo* e = effect_reading(~std::uint32_t{0}, row.id)) {
+      why = e->why;
+    }
+    if (wanted[row.id] && !given[row.id] && rays)
+      throw ArgumentError(name + " is missing: scene '" + scene_.source + "' " + why);
+    if (!wanted[row.id] && given[row.id])
+      throw ArgumentError(
+          name + " was given but scene '" + scene_.source + "' " +
+          (why.find("asks") != std::string::npos ? "does not ask for it" : "does not use it"));
+  }
+}
+
 void SceneTracer::check_present(const PerInput<bool>& inputs, const Outputs& outputs,
                                 std::size_t n) const {
-  auto expect = [&](bool wanted, bool given, std::string_view name, const char* why) {
-    if (wanted && !given && n > 0)
-      throw ArgumentError(std::string(name) + " is missing: scene '" + scene_.source + "' " + why);
-    if (!wanted && given)
-      throw ArgumentError(std::string(name) + " was given but scene '" + scene_.source + "' " +
-                          (std::string(why).find("asks") != std::string::npos
-                               ? "does not ask for it"
-                               : "does not use it"));
-  };
-  expect(needs_wavelength_, inputs.wavelength, "wavelength_nm",
-         "has dispersive materials and rays that carry a wavelength");
-  expect(needs_interface_index_, inputs.interface_index, "interface_index",
-         "has several interfaces");
-  expect(effects_.absorption, inputs.path_length, "path_length",
-         "asks for transmittance (Beer-Lambert over each ray's path length)");
-  for (const auto& [name, given] :
-       {std::pair{"stokes_s0", inputs.stokes_s0}, std::pair{"stokes_s1", inputs.stokes_s1},
-        std::pair{"stokes_s2", inputs.stokes_s2}, std::pair{"stokes_s3", inputs.stokes_s3}})
-    expect(effects_.polarisation, given, name,
-           "asks for Stokes vectors (stokes_* outputs from each ray's incident one)");
-  for (const auto& row : output_table)
-    expect(outputs_.has(row.id), outputs.has(row.id), row.name, "asks for it");
+  check_inputs(inputs, n > 0);
+  for (const auto& row : output_table) {
+    if (outputs_.has(row.id) && !outputs.has(row.id) && n > 0)
+      throw ArgumentError(std::string(row.name) + " is missing: scene '" + scene_.source +
+                          "' asks for it");
+    if (!outputs_.has(row.id) && outputs.has(row.id))
+      throw ArgumentError(std::string(row.name) + " was given but scene '" + scene_.source +
+                          "' does not ask for it");
+  }
 }
 
 void SceneTracer::trace(const HostBatch& batch) {
@@ -277,26 +280,10 @@ void SceneTracer::trace(const SceneRays<double>& rays, const SceneResults<double
 }
 
 cl::Event SceneTracer::enqueue(const DeviceBatch& batch, const std::vector<cl::Event>& wait_for) {
-  auto given = [](const BufferView& v) { return v.buffer() != nullptr; };
-  if (needs_wavelength_ != given(batch.wavelength))
-    throw ArgumentError(needs_wavelength_
-                            ? "wavelength buffer missing: the scene is dispersive"
-                            : "wavelength buffer given but the scene does not use it");
-  if (needs_interface_index_ != given(batch.interface_index))
-    throw ArgumentError(needs_interface_index_
-                            ? "interface_index buffer missing: the scene has several interfaces"
-                            : "interface_index buffer given but the scene has one interface");
-  if (effects_.absorption != given(batch.path_length))
-    throw ArgumentError(effects_.absorption
-                            ? "path_length buffer missing: the scene asks for transmittance"
-                            : "path_length buffer given but the scene does not ask for "
-                              "transmittance");
-  if (effects_.polarisation != (given(batch.stokes_s0) && given(batch.stokes_s1) &&
-                                given(batch.stokes_s2) && given(batch.stokes_s3)))
-    throw ArgumentError(effects_.polarisation
-                            ? "stokes_s0..s3 buffers missing: the scene asks for Stokes vectors"
-                            : "stokes buffers given but the scene does not ask for Stokes "
-                              "vectors");
+  PerInput<bool> given;
+  for (const auto& row : input_table) given[row.id] = batch[row.id].buffer() != nullptr;
+  // A device batch names its buffers whatever its count.
+  check_inputs(given, true);
   return engine_->enqueue_trace(batch, effects_, eta1_, eta2_, options_, wait_for);
 }
 

@@ -461,7 +461,7 @@ TEST(ConductorScene, NoConductorNoCode) {
   EXPECT_FALSE(c.conductor);
   EXPECT_FALSE(c.absorption);
   const std::string source = batch_program_source(c);
-  // (trace.cl names them too, inside #if REFRACT_EFFECTS, which the preprocessor drops.)
+  // (trace.cl names them too, inside #if REFRACT_READS_EFFECT_TABLE, which the preprocessor drops.)
   for (const char* piece : {"#line 1 \"effects.cl\"", "#line 1 \"effect_tables.cl\""})
     EXPECT_EQ(source.find(piece), std::string::npos) << piece;
   KernelConfig metal = c;
