@@ -1,27 +1,19 @@
-// refract: the effect table of the build options REFRACT_CONDUCTOR and REFRACT_ABSORPTION: what a
-// ray's interface adds to its two indices, looked up one ray at a time (as indices.cl does; the
-// batch kernel gathers a lane set's values ray by ray). Built by the host
-// (src/scene/scene_tracer.cpp, SceneTracer), in the tier's arithmetic type:
-//   header: lo_nm, hi_nm (the rays' wavelengths: where the table is valid), 0, 0
-//   per interface, REFRACT_EFFECT_RECORD values:
-//     conductor_rows   0 for a dielectric inside; else m >= 1 rows of the conductor's table
-//     conductor_at     where its rows start: m wavelengths (nm), then m values of n, m of k
-//     alpha_outside, kappa_outside, alpha_inside, kappa_inside
-//                      Beer-Lambert: alpha = alpha_x + 4 pi kappa_x / lambda, in 1/mm
-//     film_layers      layers of the interface's thin-film coating (0: bare)
-//     film_at          where they start: per layer, from the outside in, REFRACT_FILM_LAYER_VALUES
-//                      values: its thickness (nm); its index n as a dispersion formula of
-//                      REFRACT_FORMULA_VALUES (indices.cl; a constant where the rays have one
-//                      wavelength); its extinction kappa = kappa_0 + kappa_per_nm lambda (the
-//                      library's n + i kappa, kappa >= 0 absorbs: an absorbing dielectric's
-//                      kappa plus alpha lambda/(4 pi)); conductor_rows and conductor_at as above
-//                      for a metal layer (rows > 0: its n, kappa from its table instead).
-//                      The lossless path (REFRACT_FILM_ABSORBING 0) reads only d and n.
+// refract: the effect table of the effects that read it (effects.h: REFRACT_CONDUCTOR,
+// REFRACT_ABSORPTION, REFRACT_FILM): what a ray's interface adds to its two indices, looked up
+// one ray at a time (as indices.cl does; the batch kernel gathers a lane set's values ray by ray).
+// Built by the host (src/scene/scene_tracer.cpp, SceneTracer), in the tier's arithmetic type:
+// the header and one record per interface, their values named in effects.h
+// (REFRACT_EFFECT_HEADER_FIELDS, REFRACT_EFFECT_RECORD_FIELDS), then the rows they point at.
+// A coating's layers (record film_layers, film_at): per layer, from the outside in,
+// REFRACT_FILM_LAYER_VALUES values: its thickness (nm); its index n as a dispersion formula of
+// REFRACT_FORMULA_VALUES (indices.cl; a constant where the rays have one wavelength); its
+// extinction kappa = kappa_0 + kappa_per_nm lambda (the library's n + i kappa, kappa >= 0
+// absorbs: an absorbing dielectric's kappa plus alpha lambda/(4 pi)); conductor_rows and
+// conductor_at as in the record for a metal layer (rows > 0: its n, kappa from its table
+// instead). The lossless path (REFRACT_FILM_ABSORBING 0) reads only d and n.
 // With REFRACT_EFFECT_WAVELENGTH 0 the host has evaluated everything at the one wavelength the
 // rays carry: one row per conductor, kappa folded into alpha (kappa = 0), and every layer a
 // constant n and kappa, so no wavelength is read. Compiled once, after indices.cl.
-#define REFRACT_EFFECT_HEADER 4
-#define REFRACT_EFFECT_RECORD 8
 // 4 pi / lambda with lambda in mm = 4 pi 1e6 / lambda_nm.
 #define REFRACT_FOUR_PI_PER_NM_IN_MM REFRACT_R(12566370.614359172)
 
@@ -66,27 +58,31 @@ REFRACT_INLINE refract_ray_effects ray_effects(ulong k, __global const int* inte
     int idx = interface_index[k];
     interface = idx < 0 || (uint)idx >= interface_count ? 0 : (uint)idx;
   }
-  refract_real lambda = table[0];
+  refract_real lambda = table[REFRACT_HEADER_LO_NM];
   if (REFRACT_EFFECT_WAVELENGTH) {
     lambda = (refract_real)wavelength[k];
-    e.bad = !(lambda >= table[0] && lambda <= table[1]);  // false for NaN too
-    lambda = e.bad ? table[0] : lambda;
+    e.bad = !(lambda >= table[REFRACT_HEADER_LO_NM] &&
+             lambda <= table[REFRACT_HEADER_HI_NM]);  // false for NaN too
+    lambda = e.bad ? table[REFRACT_HEADER_LO_NM] : lambda;
   }
   e.lambda = lambda;
   __global const refract_real* r = table + REFRACT_EFFECT_HEADER + REFRACT_EFFECT_RECORD * interface;
   if (REFRACT_FILM) {
-    e.film_layers = (uint)r[6];
-    e.film_at = (uint)r[7];
+    e.film_layers = (uint)r[REFRACT_RECORD_FILM_LAYERS];
+    e.film_at = (uint)r[REFRACT_RECORD_FILM_AT];
   }
   if (REFRACT_CONDUCTOR) {
-    uint m = (uint)r[0];
+    uint m = (uint)r[REFRACT_RECORD_CONDUCTOR_ROWS];
     e.conductor = m > 0;
-    if (e.conductor) conductor_index(table + (uint)r[1], m, lambda, &e.metal_n, &e.metal_k);
+    if (e.conductor)
+      conductor_index(table + (uint)r[REFRACT_RECORD_CONDUCTOR_AT], m, lambda, &e.metal_n,
+                      &e.metal_k);
   }
   if (REFRACT_ABSORPTION) {
     refract_real per_length = REFRACT_DIV(REFRACT_FOUR_PI_PER_NM_IN_MM, lambda);
-    e.alpha_outside = r[2] + r[3] * per_length;
-    e.alpha_inside = r[4] + r[5] * per_length;
+    e.alpha_outside =
+        r[REFRACT_RECORD_ALPHA_OUTSIDE] + r[REFRACT_RECORD_KAPPA_OUTSIDE] * per_length;
+    e.alpha_inside = r[REFRACT_RECORD_ALPHA_INSIDE] + r[REFRACT_RECORD_KAPPA_INSIDE] * per_length;
   }
   return e;
 }

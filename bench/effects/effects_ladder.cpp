@@ -61,17 +61,22 @@ std::vector<float> n_bk7_formula_interface() {
 /// (n = 1.38, 99.6 nm; read only by the thin-film rung).
 std::vector<float> effect_table_of_the_ladder() {
   const materials::Material& gold = materials::from_catalogue("gold");
-  constexpr std::size_t header = 4, record = 8, interfaces = 4;
+  constexpr std::size_t header = REFRACT_EFFECT_HEADER, record = REFRACT_EFFECT_RECORD,
+                        interfaces = 4;
   std::vector<float> t(header + record * interfaces, 0.0f);
-  t[0] = 400, t[1] = 700;
-  for (std::size_t i = 0; i < interfaces; ++i) t[header + record * i + 4] = 0.1f;
-  t[header + record * 3] = float(gold.nk_nm.size());
-  t[header + record * 3 + 1] = float(t.size());
+  // Value `field` of interface i's record (the names of <refract/effects.h>).
+  auto at = [&](std::size_t i, refract_effect_record field) -> float& {
+    return t[header + record * i + field];
+  };
+  t[REFRACT_HEADER_LO_NM] = 400, t[REFRACT_HEADER_HI_NM] = 700;
+  for (std::size_t i = 0; i < interfaces; ++i) at(i, REFRACT_RECORD_ALPHA_INSIDE) = 0.1f;
+  at(3, REFRACT_RECORD_CONDUCTOR_ROWS) = float(gold.nk_nm.size());
+  at(3, REFRACT_RECORD_CONDUCTOR_AT) = float(t.size());
   for (const std::vector<double>* column : {&gold.nk_nm, &gold.nk_n, &gold.nk_k})
     t.insert(t.end(), column->begin(), column->end());
   // The layer: its thickness, then its index as a constant formula (kind 0, terms 0, a = n).
-  t[header + 6] = 1;
-  t[header + 7] = float(t.size());
+  at(0, REFRACT_RECORD_FILM_LAYERS) = 1;
+  at(0, REFRACT_RECORD_FILM_AT) = float(t.size());
   t.insert(t.end(), {99.6f, 0.0f, 0.0f, 1.38f, 0, 0, 0, 0, 0, 0, 0, 0});
   return t;
 }

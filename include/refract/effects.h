@@ -90,4 +90,44 @@ enum refract_effect_bit { REFRACT_EFFECTS(REFRACT_EFFECT_BIT_ENUMERATOR) REFRACT
   || ((TABLE) && REFRACT_##NAME)
 #define REFRACT_READS_EFFECT_TABLE (0 REFRACT_EFFECTS(REFRACT_EFFECT_TABLE_READ))
 
+/* The effect table (kernels/effect_tables.cl reads it, SceneTracer::effect_table writes it): a
+ * header of REFRACT_EFFECT_HEADER values, one record of REFRACT_EFFECT_RECORD values per
+ * interface, then the rows the records point at. REFRACT_EFFECT_HEADER_FIELDS(X) and
+ * REFRACT_EFFECT_RECORD_FIELDS(X) call X(name, NAME) once per value, in order; the value's
+ * offset is REFRACT_HEADER_<NAME> resp. REFRACT_RECORD_<NAME>.
+ *   header
+ *     lo_nm, hi_nm       the rays' wavelengths: where the table is valid (both the one
+ *                        wavelength where no effect varies with it)
+ *     reserved_2, _3     0
+ *   record
+ *     conductor_rows     0 for a dielectric inside; else m >= 1 rows of the conductor's table
+ *     conductor_at       where its rows start: m wavelengths (nm), then m values of n, m of k
+ *     alpha_outside, kappa_outside, alpha_inside, kappa_inside
+ *                        Beer-Lambert: alpha = alpha_x + 4 pi kappa_x / lambda, in 1/mm
+ *     film_layers        layers of the interface's thin-film coating (0: bare)
+ *     film_at            where they start (effect_tables.cl says what a layer holds) */
+#define REFRACT_EFFECT_HEADER_FIELDS(X) \
+  X(lo_nm, LO_NM)                       \
+  X(hi_nm, HI_NM)                       \
+  X(reserved_2, RESERVED_2)             \
+  X(reserved_3, RESERVED_3)
+#define REFRACT_EFFECT_RECORD_FIELDS(X) \
+  X(conductor_rows, CONDUCTOR_ROWS)     \
+  X(conductor_at, CONDUCTOR_AT)         \
+  X(alpha_outside, ALPHA_OUTSIDE)       \
+  X(kappa_outside, KAPPA_OUTSIDE)       \
+  X(alpha_inside, ALPHA_INSIDE)         \
+  X(kappa_inside, KAPPA_INSIDE)         \
+  X(film_layers, FILM_LAYERS)           \
+  X(film_at, FILM_AT)
+
+#define REFRACT_HEADER_ENUMERATOR(name, NAME) REFRACT_HEADER_##NAME,
+enum refract_effect_header { REFRACT_EFFECT_HEADER_FIELDS(REFRACT_HEADER_ENUMERATOR)
+                                 REFRACT_EFFECT_HEADER };
+#undef REFRACT_HEADER_ENUMERATOR
+#define REFRACT_RECORD_ENUMERATOR(name, NAME) REFRACT_RECORD_##NAME,
+enum refract_effect_record { REFRACT_EFFECT_RECORD_FIELDS(REFRACT_RECORD_ENUMERATOR)
+                                 REFRACT_EFFECT_RECORD };
+#undef REFRACT_RECORD_ENUMERATOR
+
 #endif

@@ -34,13 +34,11 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   effects::Effects fx = explained_.effects;
   if (everything) {
     fx.outputs = Outputs::all();
-    // transmittance needs a path length per ray, which only a scene that asks for it has.
-    fx.outputs.transmittance = fx.absorption;
-    fx.outputs.transmittance_s = fx.outputs.transmittance_p = fx.film;
-    // The Stokes vectors need one per ray in, which only a scene that asks for them has.
+    // An output only an effect computes is on with that effect only: the effect's per-ray inputs
+    // (a path length, a Stokes vector) are there only where the scene asks for it.
     for (const auto& row : output_table)
-      if (std::string_view(row.name).starts_with("stokes_"))
-        fx.outputs.set(row.id, fx.polarisation);
+      if (const EffectInfo* e = effect_computing(row.id))
+        fx.outputs.set(row.id, (effect_mask(fx) & bit(e->id)) != 0);
     fx.tir_handling = true;
     fx.fresnel = FresnelModel::exact;
     fx.per_ray_interfaces = fx.per_ray_interfaces || scene_.interfaces.size() > 1;
@@ -86,29 +84,37 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
 }
 
 std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_wavelength) const {
-  // The layout of kernels/effect_tables.cl: a header, one record per interface, then the
-  // conductors' rows.
-  constexpr std::size_t kEffectHeader = 4, kEffectRecord = 8;
+  // The layout of kernels/effect_tables.cl: a header, one record per interface, then the rows
+  // the records point at; the values of the header and of a record are named in
+  // <refract/effects.h>, for the kernel too.
+  constexpr std::size_t kEffectHeader = REFRACT_EFFECT_HEADER,
+                        kEffectRecord = REFRACT_EFFECT_RECORD;
   const double lo = per_wavelength ? scene_.wavelength_nm->first : fixed_nm;
   const double hi = per_wavelength ? scene_.wavelength_nm->second : fixed_nm;
-  std::vector<double> t = {lo, hi, 0, 0};
-  t.resize(kEffectHeader + kEffectRecord * scene_.interfaces.size(), 0.0);
+  std::vector<double> t(kEffectHeader + kEffectRecord * scene_.interfaces.size(), 0.0);
+  t[REFRACT_HEADER_LO_NM] = lo;
+  t[REFRACT_HEADER_HI_NM] = hi;
+  // The record of interface k, value `field`: an index, since rows appended move the table.
+  auto at = [&](std::size_t k, refract_effect_record field) -> double& {
+    return t[kEffectHeader + kEffectRecord * k + field];
+  };
   for (std::size_t k = 0; k < scene_.interfaces.size(); ++k) {
     const scene::Interface& i = scene_.interfaces[k];
-    double* record = &t[kEffectHeader + kEffectRecord * k];
-    auto absorption = [&](const materials::Material& m, double* alpha, double* kappa) {
+    auto absorption = [&](const materials::Material& m, refract_effect_record alpha,
+                          refract_effect_record kappa) {
       // At one wavelength kappa's share is folded into alpha: no wavelength is read.
-      *alpha = per_wavelength ? m.absorption.per_mm : m.absorption.alpha_per_mm(fixed_nm);
-      *kappa = per_wavelength ? m.absorption.kappa : 0.0;
+      at(k, alpha) = per_wavelength ? m.absorption.per_mm : m.absorption.alpha_per_mm(fixed_nm);
+      at(k, kappa) = per_wavelength ? m.absorption.kappa : 0.0;
     };
-    absorption(scene_.material(i.outside), record + 2, record + 3);
+    absorption(scene_.material(i.outside), REFRACT_RECORD_ALPHA_OUTSIDE,
+               REFRACT_RECORD_KAPPA_OUTSIDE);
     if (!i.coating.empty()) {
       // Layers from the outside in, as kernels/effect_tables.cl reads them: thickness; n as a
       // formula; kappa = kappa_0 + kappa_per_nm lambda (alpha lambda / (4 pi), lambda in mm, is
       // the extinction that gives alpha); a metal's rows (where and how many). At one
       // wavelength: a constant n and kappa.
-      t[kEffectHeader + kEffectRecord * k + 6] = static_cast<double>(i.coating.size());
-      t[kEffectHeader + kEffectRecord * k + 7] = static_cast<double>(t.size());
+      at(k, REFRACT_RECORD_FILM_LAYERS) = static_cast<double>(i.coating.size());
+      at(k, REFRACT_RECORD_FILM_AT) = static_cast<double>(t.size());
       std::vector<std::pair<std::size_t, const materials::Material*>> rows;  // metals' row slots
       for (const scene::Layer& l : i.coating) {
         const materials::Material& m = scene_.material(l.material);
@@ -137,11 +143,10 @@ std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_waveleng
         for (const std::vector<double>* column : {&m->nk_nm, &m->nk_n, &m->nk_k})
           t.insert(t.end(), column->begin(), column->end());
       }
-      record = &t[kEffectHeader + kEffectRecord * k];
     }
     const materials::Material& in = scene_.material(i.inside);
     if (!in.is_conductor()) {
-      absorption(in, record + 4, record + 5);
+      absorption(in, REFRACT_RECORD_ALPHA_INSIDE, REFRACT_RECORD_KAPPA_INSIDE);
       continue;
     }
     std::vector<double> nm = in.nk_nm, n = in.nk_n, kk = in.nk_k;
@@ -149,8 +154,8 @@ std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_waveleng
       const materials::ComplexIndex c = in.complex_index(fixed_nm);
       nm = {fixed_nm}, n = {c.n}, kk = {c.k};
     }
-    t[kEffectHeader + kEffectRecord * k] = static_cast<double>(nm.size());
-    t[kEffectHeader + kEffectRecord * k + 1] = static_cast<double>(t.size());
+    at(k, REFRACT_RECORD_CONDUCTOR_ROWS) = static_cast<double>(nm.size());
+    at(k, REFRACT_RECORD_CONDUCTOR_AT) = static_cast<double>(t.size());
     for (const std::vector<double>* column : {&nm, &n, &kk})
       t.insert(t.end(), column->begin(), column->end());
   }

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "refract/effects.hpp"
+#include "refract/kernel_source.hpp"
 #include "refract/materials.hpp"
 #include "refract/scene.hpp"
 #include "refract/scene_tracer.hpp"
@@ -468,6 +469,44 @@ TEST(ConductorScene, NoConductorNoCode) {
   metal.conductor = true;
   EXPECT_NE(batch_program_source(metal).find("#line 1 \"effects.cl\""), std::string::npos);
   EXPECT_NE(metal.key(), c.key());
+}
+
+TEST(EffectsTable, TheKernelReadsTheRecordTheHostWrites) {
+  // The effect table's header and record are named once (REFRACT_EFFECT_HEADER_FIELDS and
+  // REFRACT_EFFECT_RECORD_FIELDS of <refract/effects.h>): the program the kernel is built from
+  // sees the sizes and offsets the host writes with.
+  const std::string source = kernel_file("outputs.h") + kernel_file("effects.h") + R"(
+#define REFRACT_PUT_HEADER(name, NAME) out[k++] = REFRACT_HEADER_##NAME;
+#define REFRACT_PUT_RECORD(name, NAME) out[k++] = REFRACT_RECORD_##NAME;
+__kernel void layout_of_the_effect_table(__global int* out) {
+  int k = 0;
+  out[k++] = REFRACT_EFFECT_HEADER;
+  out[k++] = REFRACT_EFFECT_RECORD;
+  REFRACT_EFFECT_HEADER_FIELDS(REFRACT_PUT_HEADER)
+  REFRACT_EFFECT_RECORD_FIELDS(REFRACT_PUT_RECORD)
+})";
+  std::vector<int> host = {REFRACT_EFFECT_HEADER, REFRACT_EFFECT_RECORD};
+#define REFRACT_PUT_HEADER(name, NAME) host.push_back(REFRACT_HEADER_##NAME);
+#define REFRACT_PUT_RECORD(name, NAME) host.push_back(REFRACT_RECORD_##NAME);
+  REFRACT_EFFECT_HEADER_FIELDS(REFRACT_PUT_HEADER)
+  REFRACT_EFFECT_RECORD_FIELDS(REFRACT_PUT_RECORD)
+#undef REFRACT_PUT_HEADER
+#undef REFRACT_PUT_RECORD
+  // Every value named, in order: the counts are the number of names.
+  ASSERT_EQ(host.size(), std::size_t(2 + REFRACT_EFFECT_HEADER + REFRACT_EFFECT_RECORD));
+  for (int i = 0; i < REFRACT_EFFECT_HEADER; ++i) EXPECT_EQ(host[2 + i], i);
+  for (int i = 0; i < REFRACT_EFFECT_RECORD; ++i) EXPECT_EQ(host[2 + REFRACT_EFFECT_HEADER + i], i);
+
+  const cl::Context& ctx = engine().context();
+  cl::Program program(ctx, source);
+  program.build("-cl-std=CL1.2");
+  cl::Buffer out(ctx, CL_MEM_WRITE_ONLY, host.size() * sizeof(int));
+  cl::Kernel k(program, "layout_of_the_effect_table");
+  k.setArg(0, out);
+  engine().queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(1));
+  std::vector<int> device(host.size());
+  engine().queue().enqueueReadBuffer(out, CL_TRUE, 0, device.size() * sizeof(int), device.data());
+  EXPECT_EQ(device, host);
 }
 
 // ---- Absorption ----
