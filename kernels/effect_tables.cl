@@ -465,18 +465,3 @@ REFRACT_INLINE refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refra
   }
   return f;
 }
-
-#if REFRACT_POLARISATION
-// One ray's coating amplitudes into polarisation.cl's lanes (the one-ray build and the tail).
-REFRACT_INLINE void film_amplitudes(interface_amplitudes_x1* a, refract_film f, int coated) {
-  a->coated = coated ? -1 : 0;
-  a->rs_re = f.rs_re;
-  a->rs_im = f.rs_im;
-  a->rp_re = f.rp_re;
-  a->rp_im = f.rp_im;
-  a->ts2 = f.ts;
-  a->tp2 = f.tp;
-  a->tx_re = f.tx_re;
-  a->tx_im = f.tx_im;
-}
-#endif

@@ -11,11 +11,16 @@
 // The program is put together by the host from the pieces this build needs (batch_program_source,
 // src/engine/kernel_source.cpp), in this order:
 //   types/refract_types.h, orientation.h, outputs.h, effects.h, layouts/vector_io.cl
-//   the lane sets 1 (one ray: the tail) and REFRACT_RAYS_PER_ITEM (unless 1), each: types/lanes.h,
-//     types/vec3.cl, layouts/octahedral.cl, formulas/*.cl, trace_rays.cl, the layout's file
-//     (layouts/<layout>.cl, from layout_table), outputs.cl
-//   indices.cl, this file (REFRACT_LANES is then REFRACT_RAYS_PER_ITEM: refract_real_v,
-//     refract_vec3_v and REFRACT_FN() name the work-item's lanes, the _x1 names one ray).
+//   lane set 1 (one ray: the tail): types/lanes.h, types/vec3.cl, layouts/octahedral.cl,
+//     formulas/*.cl, trace_rays.cl, the layout's file (layouts/<layout>.cl, from layout_table),
+//     outputs.cl, and where the build has them effects.cl, polarisation.cl
+//   indices.cl, effect_tables.cl (where an effect reads it), effect_lanes.cl for lane set 1
+//     (where an effect reads the table or polarisation is set)
+//   lane set REFRACT_RAYS_PER_ITEM (unless 1): the same files, and effect_lanes.cl
+//   this file (REFRACT_LANES is then REFRACT_RAYS_PER_ITEM: refract_real_v, refract_vec3_v and
+//     REFRACT_FN() name the work-item's lanes, the _x1 names one ray).
+// Each effect acts through one gather and one apply of effect_lanes.cl, which both paths below
+// call: the one-ray path with lane set 1's (slot 0), the lane-set path with the work-item's.
 // The layout is the file chosen, compiled once per lane set like the formulas (its macros are the
 // same each time, its functions those of the set's lane count); every layout file defines:
 //   vec_store_t, scalar_t     element types of a direction buffer and of a per-ray scalar buffer
@@ -91,46 +96,31 @@ REFRACT_INLINE void trace_ray_x1(REFRACT_INPUT_PARAMS __global const refract_rea
   int bad = ray_indices(k, interface_index, wavelength, interfaces, interface_count, eta1, eta2,
                         &e1, &e2);
 #if REFRACT_READS_EFFECT_TABLE
-  // The interface's effects (effect_tables.cl, effects.cl): a wavelength outside their table
-  // makes the ray invalid before it is traced.
-  refract_ray_effects fx =
-      ray_effects(k, interface_index, wavelength, effect_table, interface_count);
-  bad |= fx.bad;
+  // The interface's effects (effect_lanes.cl): a wavelength outside their table makes the ray
+  // invalid before it is traced.
+  effect_lanes_x1 g;
+  gather_effects_x1(&g, 0, k, interface_index, wavelength, path_length, incident, normal,
+                    plane_stride, e1, e2, effect_table, interface_count);
+  bad |= g.bad[0];
+#endif
   refract_vec3_x1 i = load_rays_x1(incident, k, plane_stride);
   refract_vec3_x1 n = load_rays_x1(normal, k, plane_stride);
   ray_result_x1 o =
       trace_rays_x1(i, n, e1, e2, bad, REFRACT_SHARED_INDICES,
                     REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta1, eta2),
                     REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta2, eta1));
-  if (REFRACT_CONDUCTOR)
-    apply_conductor_x1(&o, i, n, e1, fx.metal_n, fx.metal_k, fx.conductor);
-  refract_film f;
-  if (REFRACT_FILM) {
-    f = ray_film(i, n, e1, e2, fx, effect_table);
-    apply_film_x1(&o, f.rs, f.rp, f.ts, f.tp, fx.film_layers > 0u);
-  }
-  if (REFRACT_ABSORPTION)
-    apply_absorption_x1(&o, i, n, fx.alpha_outside, fx.alpha_inside,
-                        (refract_real)path_length[k]);
-#else
-  ray_result_x1 o = trace_rays_x1(
-      load_rays_x1(incident, k, plane_stride), load_rays_x1(normal, k, plane_stride), e1, e2, bad,
-      REFRACT_SHARED_INDICES, REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta1, eta2),
-      REFRACT_PASTE(REFRACT_METHOD_NAME, _index_terms_x1)(eta2, eta1));
+#if REFRACT_READS_EFFECT_TABLE
+  apply_effects_x1(&o, &g, i, n, e1);
 #endif
 #if REFRACT_POLARISATION
   // The Stokes vectors of R and T (polarisation.cl): only in a program that has them.
-  interface_amplitudes_x1 own = bare_amplitudes_x1();
+  stokes_lanes_x1 st;
+  gather_stokes_x1(&st, 0, k, stokes_s0, stokes_s1, stokes_s2, stokes_s3);
+  apply_polarisation_lanes_x1(&o, &st,
 #if REFRACT_READS_EFFECT_TABLE
-  own.metal = fx.conductor ? -1 : 0;
-  own.metal_n = fx.metal_n;
-  own.metal_k = fx.metal_k;
-  if (REFRACT_FILM) film_amplitudes(&own, f, fx.film_layers > 0u);
+                              &g,
 #endif
-  apply_polarisation_x1(&o, load_rays_x1(incident, k, plane_stride),
-                        load_rays_x1(normal, k, plane_stride), e1, e2,
-                        (refract_real)stokes_s0[k], (refract_real)stokes_s1[k],
-                        (refract_real)stokes_s2[k], (refract_real)stokes_s3[k], own);
+                              i, n, e1, e2);
 #endif
   store_outputs_x1(REFRACT_OUTPUT_ARGS k, plane_stride, o, REFRACT_STORE_UNALIGNED);
 }
@@ -201,112 +191,34 @@ __kernel void refract_batch(REFRACT_KERNEL_BUFFER_PARAMS __global const refract_
         bad = refract_int_mask_v(refract_vload_v(0, b));
       }
 #if REFRACT_READS_EFFECT_TABLE
-      // The interfaces' effects, gathered ray by ray like the indices.
-      refract_real metal_n[REFRACT_RAYS_PER_ITEM], metal_k[REFRACT_RAYS_PER_ITEM],
-          alpha_out[REFRACT_RAYS_PER_ITEM], alpha_in[REFRACT_RAYS_PER_ITEM],
-          path[REFRACT_RAYS_PER_ITEM];
-      int metal[REFRACT_RAYS_PER_ITEM], fx_bad[REFRACT_RAYS_PER_ITEM],
-          coated[REFRACT_RAYS_PER_ITEM];
-      refract_real film_rs[REFRACT_RAYS_PER_ITEM], film_rp[REFRACT_RAYS_PER_ITEM],
-          film_ts[REFRACT_RAYS_PER_ITEM], film_tp[REFRACT_RAYS_PER_ITEM];
-#if REFRACT_POLARISATION
-      // The coating's amplitudes, for the Stokes vectors below.
-      refract_film films[REFRACT_RAYS_PER_ITEM];
+      // The interfaces' effects, gathered ray by ray like the indices (effect_lanes.cl).
+      REFRACT_FN(effect_lanes) g;
+      for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j)
+        REFRACT_FN(gather_effects)(&g, j, first + j, interface_index, wavelength, path_length,
+                                   incident, normal, plane_stride,
+                                   REFRACT_INDICES != REFRACT_INDICES_ARGUMENTS ? a1[j] : eta1,
+                                   REFRACT_INDICES != REFRACT_INDICES_ARGUMENTS ? a2[j] : eta2,
+                                   effect_table, interface_count);
+      bad |= refract_int_mask_v(refract_vload_v(0, g.bad));
 #endif
-      for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j) {
-        refract_ray_effects fx =
-            ray_effects(first + j, interface_index, wavelength, effect_table, interface_count);
-        metal_n[j] = fx.metal_n;
-        metal_k[j] = fx.metal_k;
-        alpha_out[j] = fx.alpha_outside;
-        alpha_in[j] = fx.alpha_inside;
-        metal[j] = fx.conductor ? -1 : 0;
-        fx_bad[j] = fx.bad ? -1 : 0;
-        path[j] = REFRACT_ABSORPTION ? (refract_real)path_length[first + j] : REFRACT_R(0);
-        coated[j] = fx.film_layers > 0u ? -1 : 0;
-        if (REFRACT_FILM) {
-          // The coating one ray at a time (its layers differ from interface to interface).
-          refract_film f = ray_film(load_rays_x1(incident, first + j, plane_stride),
-                                    load_rays_x1(normal, first + j, plane_stride),
-                                    REFRACT_INDICES != REFRACT_INDICES_ARGUMENTS ? a1[j] : eta1,
-                                    REFRACT_INDICES != REFRACT_INDICES_ARGUMENTS ? a2[j] : eta2,
-                                    fx, effect_table);
-          film_rs[j] = f.rs;
-          film_rp[j] = f.rp;
-          film_ts[j] = f.ts;
-          film_tp[j] = f.tp;
-#if REFRACT_POLARISATION
-          films[j] = f;
-#endif
-        }
-      }
-      bad |= refract_int_mask_v(refract_vload_v(0, fx_bad));
       refract_vec3_v i = REFRACT_FN(load_rays)(incident, first, plane_stride);
       refract_vec3_v n = REFRACT_FN(load_rays)(normal, first, plane_stride);
       REFRACT_FN(ray_result) o = REFRACT_FN(trace_rays)(
           i, n, e1, e2, bad, REFRACT_SHARED_INDICES,
           REFRACT_METHOD(_index_terms)((refract_real_v)(eta1), (refract_real_v)(eta2)),
           REFRACT_METHOD(_index_terms)((refract_real_v)(eta2), (refract_real_v)(eta1)));
-      if (REFRACT_CONDUCTOR)
-        REFRACT_FN(apply_conductor)(&o, i, n, e1, refract_vload_v(0, metal_n),
-                                    refract_vload_v(0, metal_k),
-                                    refract_int_mask_v(refract_vload_v(0, metal)));
-      if (REFRACT_FILM)
-        REFRACT_FN(apply_film)(&o, refract_vload_v(0, film_rs), refract_vload_v(0, film_rp),
-                               refract_vload_v(0, film_ts), refract_vload_v(0, film_tp),
-                               refract_int_mask_v(refract_vload_v(0, coated)));
-      if (REFRACT_ABSORPTION)
-        REFRACT_FN(apply_absorption)(&o, i, n, refract_vload_v(0, alpha_out),
-                                     refract_vload_v(0, alpha_in), refract_vload_v(0, path));
-#else
-      REFRACT_FN(ray_result) o = REFRACT_FN(trace_rays)(
-          REFRACT_FN(load_rays)(incident, first, plane_stride),
-          REFRACT_FN(load_rays)(normal, first, plane_stride), e1, e2, bad, REFRACT_SHARED_INDICES,
-          REFRACT_METHOD(_index_terms)((refract_real_v)(eta1), (refract_real_v)(eta2)),
-          REFRACT_METHOD(_index_terms)((refract_real_v)(eta2), (refract_real_v)(eta1)));
+#if REFRACT_READS_EFFECT_TABLE
+      REFRACT_FN(apply_effects)(&o, &g, i, n, e1);
 #endif
 #if REFRACT_POLARISATION
-      // The incident Stokes vectors, gathered ray by ray like the effects.
-      refract_real st0[REFRACT_RAYS_PER_ITEM], st1[REFRACT_RAYS_PER_ITEM],
-          st2[REFRACT_RAYS_PER_ITEM], st3[REFRACT_RAYS_PER_ITEM];
-      for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j) {
-        st0[j] = (refract_real)stokes_s0[first + j];
-        st1[j] = (refract_real)stokes_s1[first + j];
-        st2[j] = (refract_real)stokes_s2[first + j];
-        st3[j] = (refract_real)stokes_s3[first + j];
-      }
-      REFRACT_FN(interface_amplitudes) own = REFRACT_FN(bare_amplitudes)();
+      REFRACT_FN(stokes_lanes) st;
+      for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j)
+        REFRACT_FN(gather_stokes)(&st, j, first + j, stokes_s0, stokes_s1, stokes_s2, stokes_s3);
+      REFRACT_FN(apply_polarisation_lanes)(&o, &st,
 #if REFRACT_READS_EFFECT_TABLE
-      own.metal = refract_int_mask_v(refract_vload_v(0, metal));
-      own.metal_n = refract_vload_v(0, metal_n);
-      own.metal_k = refract_vload_v(0, metal_k);
-      if (REFRACT_FILM) {
-        refract_real rs_re[REFRACT_RAYS_PER_ITEM], rs_im[REFRACT_RAYS_PER_ITEM],
-            rp_re[REFRACT_RAYS_PER_ITEM], rp_im[REFRACT_RAYS_PER_ITEM],
-            tx_re[REFRACT_RAYS_PER_ITEM], tx_im[REFRACT_RAYS_PER_ITEM];
-        for (int j = 0; j < REFRACT_RAYS_PER_ITEM; ++j) {
-          rs_re[j] = films[j].rs_re;
-          rs_im[j] = films[j].rs_im;
-          rp_re[j] = films[j].rp_re;
-          rp_im[j] = films[j].rp_im;
-          tx_re[j] = films[j].tx_re;
-          tx_im[j] = films[j].tx_im;
-        }
-        own.coated = refract_int_mask_v(refract_vload_v(0, coated));
-        own.rs_re = refract_vload_v(0, rs_re);
-        own.rs_im = refract_vload_v(0, rs_im);
-        own.rp_re = refract_vload_v(0, rp_re);
-        own.rp_im = refract_vload_v(0, rp_im);
-        own.ts2 = refract_vload_v(0, film_ts);
-        own.tp2 = refract_vload_v(0, film_tp);
-        own.tx_re = refract_vload_v(0, tx_re);
-        own.tx_im = refract_vload_v(0, tx_im);
-      }
+                                           &g,
 #endif
-      REFRACT_FN(apply_polarisation)(&o, REFRACT_FN(load_rays)(incident, first, plane_stride),
-                                     REFRACT_FN(load_rays)(normal, first, plane_stride), e1, e2,
-                                     refract_vload_v(0, st0), refract_vload_v(0, st1),
-                                     refract_vload_v(0, st2), refract_vload_v(0, st3), own);
+                                           i, n, e1, e2);
 #endif
       REFRACT_FN(store_outputs)(REFRACT_OUTPUT_ARGS first, plane_stride, o, store_kind);
     } else {

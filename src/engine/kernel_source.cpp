@@ -133,9 +133,15 @@ std::string batch_program_source(const KernelConfig& config) {
   if (effects) files.push_back("effects.cl");
   if (config.polarisation) files.push_back("polarisation.cl");
   s += lane_set(1, files);
-  if (config.rays_per_item != 1) s += lane_set(config.rays_per_item, files);
+  // The per-ray lookups (one ray at a time), then the effects' gathers and applies of each lane
+  // set (effect_lanes.cl), which call them: lane set 1's here, the work-item's width's with its
+  // lane set.
   s += with_line_marker("indices.cl");
   if (effects) s += with_line_marker("effect_tables.cl");
+  const bool lanes = effects || config.polarisation;
+  if (lanes) s += with_line_marker("effect_lanes.cl");
+  if (lanes) files.push_back("effect_lanes.cl");
+  if (config.rays_per_item != 1) s += lane_set(config.rays_per_item, files);
   s += with_line_marker("trace.cl");
   return s;
 }
