@@ -34,13 +34,11 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   effects::Effects fx = explained_.effects;
   if (everything) {
     fx.outputs = Outputs::all();
-    // transmittance needs a path length per ray, which only a scene that asks for it has.
-    fx.outputs.transmittance = fx.absorption;
-    fx.outputs.transmittance_s = fx.outputs.transmittance_p = fx.film;
-    // The Stokes vectors need one per ray in, which only a scene that asks for them has.
+    // An output only an effect computes is on with that effect only: the effect's per-ray inputs
+    // (a path length, a Stokes vector) are there only where the scene asks for it.
     for (const auto& row : output_table)
-      if (std::string_view(row.name).starts_with("stokes_"))
-        fx.outputs.set(row.id, fx.polarisation);
+      if (const EffectInfo* e = effect_computing(row.id))
+        fx.outputs.set(row.id, (effect_mask(fx) & bit(e->id)) != 0);
     fx.tir_handling = true;
     fx.fresnel = FresnelModel::exact;
     fx.per_ray_interfaces = fx.per_ray_interfaces || scene_.interfaces.size() > 1;
@@ -54,12 +52,7 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
   effects_.fresnel = fx.fresnel;
   needs_interface_index_ = fx.per_ray_interfaces;
   needs_wavelength_ = fx.needs_wavelength();
-  effects_.conductor = fx.conductor;
-  effects_.absorption = fx.absorption;
-  effects_.effect_wavelength = fx.effect_wavelength;
-  effects_.film = fx.film;
-  effects_.film_absorbing = fx.film_absorbing;
-  effects_.polarisation = fx.polarisation;
+  copy_effects(effects_, fx);
 
   // The indices: one pair as arguments, a constant pair per interface, or per-ray dispersion
   // (src/scene/index_table.cpp, also what fuzz_scene_tracer exercises).
@@ -83,7 +76,7 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
     effects_.interface_count = static_cast<std::uint32_t>(scene_.interfaces.size());
     effects_.interfaces = upload(table);
   }
-  if (fx.conductor || fx.absorption || fx.film) {
+  if (reads_effect_table(fx)) {
     effects_.effect_table = upload(effect_table(fixed_nm, fx.effect_wavelength));
     // The kernel bounds per-ray interface indices by interface_count.
     effects_.interface_count = static_cast<std::uint32_t>(scene_.interfaces.size());
@@ -91,29 +84,37 @@ SceneTracer::SceneTracer(Engine& engine, scene::Scene scene,
 }
 
 std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_wavelength) const {
-  // The layout of kernels/effect_tables.cl: a header, one record per interface, then the
-  // conductors' rows.
-  constexpr std::size_t kEffectHeader = 4, kEffectRecord = 8;
+  // The layout of kernels/effect_tables.cl: a header, one record per interface, then the rows
+  // the records point at; the values of the header and of a record are named in
+  // <refract/effects.h>, for the kernel too.
+  constexpr std::size_t kEffectHeader = REFRACT_EFFECT_HEADER,
+                        kEffectRecord = REFRACT_EFFECT_RECORD;
   const double lo = per_wavelength ? scene_.wavelength_nm->first : fixed_nm;
   const double hi = per_wavelength ? scene_.wavelength_nm->second : fixed_nm;
-  std::vector<double> t = {lo, hi, 0, 0};
-  t.resize(kEffectHeader + kEffectRecord * scene_.interfaces.size(), 0.0);
+  std::vector<double> t(kEffectHeader + kEffectRecord * scene_.interfaces.size(), 0.0);
+  t[REFRACT_HEADER_LO_NM] = lo;
+  t[REFRACT_HEADER_HI_NM] = hi;
+  // The record of interface k, value `field`: an index, since rows appended move the table.
+  auto at = [&](std::size_t k, refract_effect_record field) -> double& {
+    return t[kEffectHeader + kEffectRecord * k + field];
+  };
   for (std::size_t k = 0; k < scene_.interfaces.size(); ++k) {
     const scene::Interface& i = scene_.interfaces[k];
-    double* record = &t[kEffectHeader + kEffectRecord * k];
-    auto absorption = [&](const materials::Material& m, double* alpha, double* kappa) {
+    auto absorption = [&](const materials::Material& m, refract_effect_record alpha,
+                          refract_effect_record kappa) {
       // At one wavelength kappa's share is folded into alpha: no wavelength is read.
-      *alpha = per_wavelength ? m.absorption.per_mm : m.absorption.alpha_per_mm(fixed_nm);
-      *kappa = per_wavelength ? m.absorption.kappa : 0.0;
+      at(k, alpha) = per_wavelength ? m.absorption.per_mm : m.absorption.alpha_per_mm(fixed_nm);
+      at(k, kappa) = per_wavelength ? m.absorption.kappa : 0.0;
     };
-    absorption(scene_.material(i.outside), record + 2, record + 3);
+    absorption(scene_.material(i.outside), REFRACT_RECORD_ALPHA_OUTSIDE,
+               REFRACT_RECORD_KAPPA_OUTSIDE);
     if (!i.coating.empty()) {
       // Layers from the outside in, as kernels/effect_tables.cl reads them: thickness; n as a
       // formula; kappa = kappa_0 + kappa_per_nm lambda (alpha lambda / (4 pi), lambda in mm, is
       // the extinction that gives alpha); a metal's rows (where and how many). At one
       // wavelength: a constant n and kappa.
-      t[kEffectHeader + kEffectRecord * k + 6] = static_cast<double>(i.coating.size());
-      t[kEffectHeader + kEffectRecord * k + 7] = static_cast<double>(t.size());
+      at(k, REFRACT_RECORD_FILM_LAYERS) = static_cast<double>(i.coating.size());
+      at(k, REFRACT_RECORD_FILM_AT) = static_cast<double>(t.size());
       std::vector<std::pair<std::size_t, const materials::Material*>> rows;  // metals' row slots
       for (const scene::Layer& l : i.coating) {
         const materials::Material& m = scene_.material(l.material);
@@ -142,11 +143,10 @@ std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_waveleng
         for (const std::vector<double>* column : {&m->nk_nm, &m->nk_n, &m->nk_k})
           t.insert(t.end(), column->begin(), column->end());
       }
-      record = &t[kEffectHeader + kEffectRecord * k];
     }
     const materials::Material& in = scene_.material(i.inside);
     if (!in.is_conductor()) {
-      absorption(in, record + 4, record + 5);
+      absorption(in, REFRACT_RECORD_ALPHA_INSIDE, REFRACT_RECORD_KAPPA_INSIDE);
       continue;
     }
     std::vector<double> nm = in.nk_nm, n = in.nk_n, kk = in.nk_k;
@@ -154,8 +154,8 @@ std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_waveleng
       const materials::ComplexIndex c = in.complex_index(fixed_nm);
       nm = {fixed_nm}, n = {c.n}, kk = {c.k};
     }
-    t[kEffectHeader + kEffectRecord * k] = static_cast<double>(nm.size());
-    t[kEffectHeader + kEffectRecord * k + 1] = static_cast<double>(t.size());
+    at(k, REFRACT_RECORD_CONDUCTOR_ROWS) = static_cast<double>(nm.size());
+    at(k, REFRACT_RECORD_CONDUCTOR_AT) = static_cast<double>(t.size());
     for (const std::vector<double>* column : {&nm, &n, &kk})
       t.insert(t.end(), column->begin(), column->end());
   }
@@ -163,16 +163,7 @@ std::vector<double> SceneTracer::effect_table(double fixed_nm, bool per_waveleng
 }
 
 KernelConfig SceneTracer::config() const {
-  PerInput<bool> present{true,
-                         true,
-                         needs_wavelength_,
-                         needs_interface_index_,
-                         effects_.absorption,
-                         effects_.polarisation,
-                         effects_.polarisation,
-                         effects_.polarisation,
-                         effects_.polarisation};
-  return engine_->config_for(options_, Layout::packed, outputs_, effects_, present);
+  return engine_->config_for(options_, Layout::packed, outputs_, effects_, inputs());
 }
 
 void SceneTracer::warm_up() {
@@ -185,30 +176,47 @@ std::optional<std::pair<double, double>> SceneTracer::fixed_indices() const {
   return std::pair<double, double>{static_cast<float>(eta1_), static_cast<float>(eta2_)};
 }
 
+PerInput<bool> SceneTracer::inputs() const {
+  PerInput<bool> read =
+      inputs_read(effects_.indices, needs_interface_index_, effect_mask(effects_));
+  read.wavelength = read.wavelength || needs_wavelength_;
+  return read;
+}
+
+void SceneTracer::check_inputs(const PerInput<bool>& given, bool rays) const {
+  const PerInput<bool> wanted = inputs();
+  for (const auto& row : input_table) {
+    if (row.default_on) continue;
+    // Why the scene reads it: dispersion or several interfaces, else the effect that reads it.
+    std::string name(row.name), why;
+    if (row.id == Input::wavelength) {
+      name = "wavelength_nm";
+      why = "has dispersive materials and rays that carry a wavelength";
+    } else if (row.id == Input::interface_index) {
+      why = "has several interfaces";
+    } else if (const EffectInfo* e = effect_reading(~std::uint32_t{0}, row.id)) {
+      why = e->why;
+    }
+    if (wanted[row.id] && !given[row.id] && rays)
+      throw ArgumentError(name + " is missing: scene '" + scene_.source + "' " + why);
+    if (!wanted[row.id] && given[row.id])
+      throw ArgumentError(
+          name + " was given but scene '" + scene_.source + "' " +
+          (why.find("asks") != std::string::npos ? "does not ask for it" : "does not use it"));
+  }
+}
+
 void SceneTracer::check_present(const PerInput<bool>& inputs, const Outputs& outputs,
                                 std::size_t n) const {
-  auto expect = [&](bool wanted, bool given, std::string_view name, const char* why) {
-    if (wanted && !given && n > 0)
-      throw ArgumentError(std::string(name) + " is missing: scene '" + scene_.source + "' " + why);
-    if (!wanted && given)
-      throw ArgumentError(std::string(name) + " was given but scene '" + scene_.source + "' " +
-                          (std::string(why).find("asks") != std::string::npos
-                               ? "does not ask for it"
-                               : "does not use it"));
-  };
-  expect(needs_wavelength_, inputs.wavelength, "wavelength_nm",
-         "has dispersive materials and rays that carry a wavelength");
-  expect(needs_interface_index_, inputs.interface_index, "interface_index",
-         "has several interfaces");
-  expect(effects_.absorption, inputs.path_length, "path_length",
-         "asks for transmittance (Beer-Lambert over each ray's path length)");
-  for (const auto& [name, given] :
-       {std::pair{"stokes_s0", inputs.stokes_s0}, std::pair{"stokes_s1", inputs.stokes_s1},
-        std::pair{"stokes_s2", inputs.stokes_s2}, std::pair{"stokes_s3", inputs.stokes_s3}})
-    expect(effects_.polarisation, given, name,
-           "asks for Stokes vectors (stokes_* outputs from each ray's incident one)");
-  for (const auto& row : output_table)
-    expect(outputs_.has(row.id), outputs.has(row.id), row.name, "asks for it");
+  check_inputs(inputs, n > 0);
+  for (const auto& row : output_table) {
+    if (outputs_.has(row.id) && !outputs.has(row.id) && n > 0)
+      throw ArgumentError(std::string(row.name) + " is missing: scene '" + scene_.source +
+                          "' asks for it");
+    if (!outputs_.has(row.id) && outputs.has(row.id))
+      throw ArgumentError(std::string(row.name) + " was given but scene '" + scene_.source +
+                          "' does not ask for it");
+  }
 }
 
 void SceneTracer::trace(const HostBatch& batch) {
@@ -277,26 +285,10 @@ void SceneTracer::trace(const SceneRays<double>& rays, const SceneResults<double
 }
 
 cl::Event SceneTracer::enqueue(const DeviceBatch& batch, const std::vector<cl::Event>& wait_for) {
-  auto given = [](const BufferView& v) { return v.buffer() != nullptr; };
-  if (needs_wavelength_ != given(batch.wavelength))
-    throw ArgumentError(needs_wavelength_
-                            ? "wavelength buffer missing: the scene is dispersive"
-                            : "wavelength buffer given but the scene does not use it");
-  if (needs_interface_index_ != given(batch.interface_index))
-    throw ArgumentError(needs_interface_index_
-                            ? "interface_index buffer missing: the scene has several interfaces"
-                            : "interface_index buffer given but the scene has one interface");
-  if (effects_.absorption != given(batch.path_length))
-    throw ArgumentError(effects_.absorption
-                            ? "path_length buffer missing: the scene asks for transmittance"
-                            : "path_length buffer given but the scene does not ask for "
-                              "transmittance");
-  if (effects_.polarisation != (given(batch.stokes_s0) && given(batch.stokes_s1) &&
-                                given(batch.stokes_s2) && given(batch.stokes_s3)))
-    throw ArgumentError(effects_.polarisation
-                            ? "stokes_s0..s3 buffers missing: the scene asks for Stokes vectors"
-                            : "stokes buffers given but the scene does not ask for Stokes "
-                              "vectors");
+  PerInput<bool> given;
+  for (const auto& row : input_table) given[row.id] = batch[row.id].buffer() != nullptr;
+  // A device batch names its buffers whatever its count.
+  check_inputs(given, true);
   return engine_->enqueue_trace(batch, effects_, eta1_, eta2_, options_, wait_for);
 }
 
