@@ -78,6 +78,32 @@ std::vector<Variant> build_programs(refract::Engine& engine, const std::vector<V
   return usable;
 }
 
+/// The quick spread's tuned/untuned pair for the family whose tuning gained most in the tuner's
+/// own rounds (geometric mean of the in-cache and memory ratios), where that is another family
+/// than the spread's own pairs and its tuned choice differs from the generic one: tuned against
+/// untuned where the tuning changes something.
+void add_most_tuned_family(refract::Engine& engine, std::vector<Variant>& spread) {
+  const refract::TunedChoice* best = nullptr;
+  double best_gain = 1;
+  for (const refract::TunedChoice& c : engine.tuning().choices) {
+    if (c.tuned_seconds[0] <= 0 || c.tuned_seconds[1] <= 0) continue;
+    const double gain = std::sqrt(c.untuned_seconds[0] / c.tuned_seconds[0] * c.untuned_seconds[1] /
+                                  c.tuned_seconds[1]);
+    if (gain > best_gain) best = &c, best_gain = gain;
+  }
+  if (best == nullptr) return;
+  const refract::TuningFamily& f = best->family;
+  for (const Variant& v : spread)
+    if (v.rays_per_item == 0 && v.method == f.method && v.form == f.form &&
+        v.precision == f.precision && v.layout == f.layout)
+      return;
+  for (bool tuned : {true, false}) {
+    Variant v{f.method, f.form, f.precision, f.layout, 0};
+    v.tuned = tuned;
+    spread.push_back(v);
+  }
+}
+
 std::map<std::string, AccuracyResult> measure_accuracy(refract::Engine& engine,
                                                        const Options& options,
                                                        const std::vector<Variant>& variants) {
@@ -229,25 +255,28 @@ void print_targets(const Report& report, const Options& options) {
   // The library's own choices with this device's tuning over the generic defaults (the quick
   // spread's "auto tuned" and "auto untuned" variants, measured in the same rounds).
   for (int s : sizes) {
-    std::string line;
-    for (const char* layout : {"planar", "packed"}) {
+    std::set<std::string> families;
+    for (const Record* r : kernels)
+      if ((*r)["log2_rays"] == s && r->contains("tuned")) {
+        std::string n = name(*r);
+        families.insert(n.substr(0, n.find(" auto ")));
+      }
+    for (const std::string& family : families) {
       auto auto_variant = [&](const char* which) {
         return fastest(kernels, [&](const Record& r) {
-          return r["log2_rays"] == s && r["layout"] == layout &&
-                 name(r).find(std::string(" auto ") + which) != std::string::npos;
+          return r["log2_rays"] == s && name(r) == family + " auto " + which;
         });
       };
       const Record* tuned = auto_variant("tuned");
       const Record* untuned = auto_variant("untuned");
       if (!tuned || !untuned) continue;
-      char part[96];
-      std::snprintf(part, sizeof part, "%s%s %.2f", line.empty() ? "" : ", ", layout,
-                    num(*tuned, "mrays_per_s") / num(*untuned, "mrays_per_s"));
-      line += part;
+      const std::string chosen = tuned->value("chosen", std::string("?"));
+      const std::string generic = untuned->value("chosen", std::string("?"));
+      std::printf("  2^%d tuned / untuned, %s: %.2f (%s%s)\n", s, family.c_str(),
+                  num(*tuned, "mrays_per_s") / num(*untuned, "mrays_per_s"), chosen.c_str(),
+                  chosen == generic ? "; the generic choice too: the ratio is the run's noise"
+                                    : ("; generic " + generic).c_str());
     }
-    if (!line.empty())
-      std::printf("  2^%d tuned / untuned (heckbert stable float, the library's choices): %s\n", s,
-                  line.c_str());
   }
   std::printf(
       "  our speed over the best peer (peer time / our time), fastest variant at each size:\n");
@@ -382,7 +411,11 @@ int run(int argc, char** argv) {
   meta["roofline_cl_copy_gbytes_per_s"] = roof.cl_copy_gbs;
 
   std::vector<Variant> variants;
-  if (options.kernels) variants = build_programs(engine, options.variants(), report);
+  if (options.kernels) {
+    std::vector<Variant> spread = options.variants();
+    if (options.quick) add_most_tuned_family(engine, spread);
+    variants = build_programs(engine, spread, report);
+  }
   std::map<std::string, AccuracyResult> accuracy = measure_accuracy(engine, options, variants);
 
   if (options.build && options.build_probe != "none" && !variants.empty()) {

@@ -633,7 +633,15 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
       r["form"] = std::string(refract::to_string(v.form));
       r["precision"] = std::string(refract::to_string(v.precision));
       r["rays_per_item"] = v.rays_per_item;  // 0: the library's choice ("tuned" says whose)
-      if (v.rays_per_item == 0) r["tuned"] = v.tuned;
+      if (v.rays_per_item == 0) {
+        // The library's choice, as it resolved it: tuned and untuned may be the same.
+        r["tuned"] = v.tuned;
+        const refract::KernelConfig k =
+            engine_.config_for(v.trace_options(), v.layout, refract::Outputs{});
+        r["chosen"] = "r" + std::to_string(k.rays_per_item) +
+                      (k.contiguous_walk ? " contiguous" : " interleaved") +
+                      (k.prefetch_rays > 0 ? " prefetch " + std::to_string(k.prefetch_rays) : "");
+      }
       r["streaming"] = v.streaming == refract::TraceOptions::Streaming::always  ? "always"
                        : v.streaming == refract::TraceOptions::Streaming::never ? "never"
                                                                                 : "auto";

@@ -317,8 +317,7 @@ def tuning(manifest):
         if not path:
             continue
         entry = read_json(path)
-        target = re.search(r"HSTR: \S+?-(\S+)\)", entry.get("device", ""))
-        target = target.group(1) if target else "?"
+        target = pocl_target({"device": entry.get("device", "")})
         date = date_of({}, path)
         out += [f"`{path}` (`{entry['name']}`: PoCL target `{target}`, {isa_of(target)}, {date}; "
                 f"{entry['sizes'][0]} and {entry['sizes'][1]} rays):", "",

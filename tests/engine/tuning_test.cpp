@@ -65,8 +65,21 @@ TEST(TuningDatabase, EveryEntryParsesAndNamesItsResults) {
     EXPECT_FALSE(e.name.empty());
     EXPECT_FALSE(e.platform_contains.empty());
     EXPECT_FALSE(e.device_contains.empty());
-    // Each entry comes from a committed run.
-    EXPECT_TRUE(fs::is_regular_file(fs::path(REFRACT_SOURCE_DIR) / e.results)) << e.results;
+    // Each entry is a copy of a committed run (`refract tune --out-json`): the same choices.
+    const fs::path results = fs::path(REFRACT_SOURCE_DIR) / e.results;
+    ASSERT_TRUE(fs::is_regular_file(results)) << e.results;
+    const nlohmann::json run = nlohmann::json::parse(read_text(results));
+    DeviceInfo d;
+    d.platform_name = e.platform_contains;
+    for (const std::string& part : e.device_contains) d.device_name += part + " ";
+    ScopedEnvironment tuning("REFRACT_TUNING", std::nullopt);
+    ScopedEnvironment cache("REFRACT_CACHE_DIR", fresh_cache_dir("entries").string());
+    const Tuning t = find_tuning(d);
+    ASSERT_EQ(t.choices.size(), run.at("choices").size());
+    nlohmann::json ours = nlohmann::json::parse(tuning_to_json(t, nullptr));
+    EXPECT_EQ(ours.at("choices"), run.at("choices"))
+        << "data/tuning.json's entry differs from " << e.results;
+    EXPECT_EQ(run.at("name"), e.name);
   }
 }
 
