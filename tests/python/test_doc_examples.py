@@ -30,7 +30,7 @@ PROGRAMS = {
     "build-render/examples/render/refract-bench-bounces":
         BUILD / "examples" / "render" / "refract-bench-bounces",
 }
-SUBCOMMANDS = {"trace", "devices", "accuracy", "scene"}
+SUBCOMMANDS = {"trace", "devices", "accuracy", "scene", "tune"}
 
 
 def _documents():

@@ -178,20 +178,22 @@ def test_devices_and_engine_selection():
 
 def test_device_record_is_the_clis():
     """One device-information record: refract.devices() and Engine.device carry the fields of
-    `refract devices --json` under the same names with the same values."""
+    `refract devices --json` under the same names with the same values (the CLI's list adds
+    which device is the default, which one is selected and which tuning applies)."""
     cli = json.loads(subprocess.run([str(CLI), "devices", "--json"], check=True,
                                     capture_output=True, text=True).stdout)["devices"]
     py = refract.devices()
     assert len(py) == len(cli)
     for p, c in zip(py, cli):
-        record = {k: v for k, v in c.items() if k not in ("library_default", "selected")}
+        record = {k: v for k, v in c.items()
+                  if k not in ("library_default", "selected", "tuning")}
         assert {k: v for k, v in p.items() if k != "library_default"} == record
         assert p["library_default"] == c["library_default"]
     e = refract.Engine(platform="pocl")
     chosen = next(c for c in cli if c["platform_index"] == e.device["platform_index"]
                   and c["device_index"] == e.device["device_index"])
     assert e.device == {k: v for k, v in chosen.items()
-                        if k not in ("library_default", "selected")}
+                        if k not in ("library_default", "selected", "tuning")}
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])
