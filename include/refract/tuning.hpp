@@ -24,7 +24,7 @@ namespace refract {
 
 /// The configurations one tuned choice applies to: a method, form, precision tier and layout
 /// (with any outputs and effects).
-struct TuningFamily {
+struct REFRACT_ENGINE_API TuningFamily {
   Method method = Method::heckbert;
   Form form = Form::stable;
   Precision precision = Precision::float32;
@@ -49,7 +49,7 @@ struct TunedChoice {
 };
 
 /// The tuning a device's automatic choices follow.
-struct Tuning {
+struct REFRACT_ENGINE_API Tuning {
   /// Where it comes from: "generic defaults", "database entry NAME (from RESULTS)", "cache FILE"
   /// or "measured" (Engine::tune in this process).
   std::string source;

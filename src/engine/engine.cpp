@@ -134,6 +134,24 @@ Engine::Impl::CachedProgram& Engine::Impl::get_program(const KernelConfig& confi
   }
   building[key] = true;
   lock.unlock();
+  // However this build ends (a program, an unsupported tier, a build error), the configuration
+  // stops being "being built" and every thread waiting for it wakes: under the lock, once.
+  class BuildingDone {
+   public:
+    BuildingDone(Impl& impl, const KernelConfig& key) : impl_(impl), key_(key) {}
+    BuildingDone(const BuildingDone&) = delete;
+    BuildingDone& operator=(const BuildingDone&) = delete;
+    ~BuildingDone() {
+      std::lock_guard relock(impl_.mutex);
+      impl_.building.erase(key_);
+      impl_.built.notify_all();
+    }
+
+   private:
+    Impl& impl_;
+    const KernelConfig& key_;
+  };
+  const BuildingDone done(*this, key);
   std::string options = config.build_options();
   // Oclgrind 21.10 cannot run the llvm.experimental.noalias.scope.decl calls its clang leaves
   // where it inlines functions marked always_inline (kernels/types/refract_types.h,
@@ -143,87 +161,70 @@ Engine::Impl::CachedProgram& Engine::Impl::get_program(const KernelConfig& confi
   if (info.platform_name.find("Oclgrind") != std::string::npos)
     options += " -DREFRACT_INLINE=inline -DREFRACT_PORTABLE_REDUCTIONS";
 
-  if (needs_fp64(config.precision) && !info.fp64) {
-    std::lock_guard relock(mutex);
-    building.erase(key);
-    built.notify_all();
+  if (needs_fp64(config.precision) && !info.fp64)
     throw UnsupportedError("precision '" + std::string(to_string(config.precision)) +
                            "' needs double-precision arithmetic (cl_khr_fp64), which " +
                            info.describe() +
                            " does not support; Precision::float32 and float_correct need "
                            "only float");
-  }
-  if (config.precision == Precision::float_correct && !info.correctly_rounded_sqrt) {
-    std::lock_guard relock(mutex);
-    building.erase(key);
-    built.notify_all();
+  if (config.precision == Precision::float_correct && !info.correctly_rounded_sqrt)
     throw UnsupportedError(
         "precision 'float-correct' needs CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT, "
         "which " +
         info.describe() + " does not support");
-  }
 
   cl::Program program;
   double seconds = 0;
+  program = cl_checked("creating the batch program",
+                       [&] { return cl::Program(context, batch_program_source(config)); });
+  // Made before the build: where the compiler runs out of memory, little or nothing is left
+  // for composing a message (LLVM keeps what it took), and throwing a copy of this one only
+  // shares its text.
+  const Error compiler_out_of_memory(
+      "out of host memory while the OpenCL compiler built the kernel for " + info.device_name +
+      " (the compiler needs a few hundred MB; a memory limit such as ulimit -v, or a batch "
+      "that takes the memory first, leaves it too little)");
+  auto start = std::chrono::steady_clock::now();
   try {
-    program = cl_checked("creating the batch program",
-                         [&] { return cl::Program(context, batch_program_source(config)); });
-    // Made before the build: where the compiler runs out of memory, little or nothing is left
-    // for composing a message (LLVM keeps what it took), and throwing a copy of this one only
-    // shares its text.
-    const Error compiler_out_of_memory(
-        "out of host memory while the OpenCL compiler built the kernel for " + info.device_name +
-        " (the compiler needs a few hundred MB; a memory limit such as ulimit -v, or a batch "
-        "that takes the memory first, leaves it too little)");
-    auto start = std::chrono::steady_clock::now();
+    // REFRACT_FAULT_INJECT=build-bad-alloc: the allocation failure below, on demand (tests).
+    const char* fault = std::getenv("REFRACT_FAULT_INJECT");
+    if (fault != nullptr && std::string_view(fault) == "build-bad-alloc") throw std::bad_alloc();
+    program.build({device}, options.c_str());
+  } catch (const std::bad_alloc&) {
+    // PoCL compiles in-process with LLVM, whose operator new throws std::bad_alloc through
+    // PoCL's C code; the unwinding skips PoCL's unlock, and clReleaseProgram (~cl::Program)
+    // then waits on that lock for ever (seen under `ulimit -v`). The program is leaked on
+    // purpose so that nothing waits on it, and the failure is reported as what it is.
+    program() = nullptr;
+    throw compiler_out_of_memory;
+  } catch (const cl::Error& e) {
+    std::string log;
     try {
-      // REFRACT_FAULT_INJECT=build-bad-alloc: the allocation failure below, on demand (tests).
-      const char* fault = std::getenv("REFRACT_FAULT_INJECT");
-      if (fault != nullptr && std::string_view(fault) == "build-bad-alloc") throw std::bad_alloc();
-      program.build({device}, options.c_str());
-    } catch (const std::bad_alloc&) {
-      // PoCL compiles in-process with LLVM, whose operator new throws std::bad_alloc through
-      // PoCL's C code; the unwinding skips PoCL's unlock, and clReleaseProgram (~cl::Program)
-      // then waits on that lock for ever (seen under `ulimit -v`). The program is leaked on
-      // purpose so that nothing waits on it, and the failure is reported as what it is.
-      program() = nullptr;
-      throw compiler_out_of_memory;
-    } catch (const cl::Error& e) {
-      std::string log;
-      try {
-        log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device);
-      } catch (const cl::Error&) {
-        log = "(the build log could not be read)";
-      }
-      // PoCL's compiler, short of memory, can also just fail ("failed to build the program",
-      // no reason): name the limit where it leaves less than the compiler takes.
-      std::string note;
-      try {
-        const AddressSpace memory = address_space();
-        if (memory.left() && *memory.left() < kPoclBuildBytes)
-          note = "the compiler probably ran out of memory: " + memory.describe() +
-                 ", and PoCL's compiler takes about " + mebibytes(kPoclBuildBytes) +
-                 " more to build a kernel (raise the limit)";
-      } catch (const std::bad_alloc&) {
-        note.clear();  // Too little memory even to say so: the log alone.
-      }
-      throw BuildError(e.err(), log, options, info.device_name, note);
+      log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device);
+    } catch (const cl::Error&) {
+      log = "(the build log could not be read)";
     }
-    seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  } catch (...) {
-    std::lock_guard relock(mutex);
-    building.erase(key);
-    built.notify_all();
-    throw;
+    // PoCL's compiler, short of memory, can also just fail ("failed to build the program",
+    // no reason): name the limit where it leaves less than the compiler takes.
+    std::string note;
+    try {
+      const AddressSpace memory = address_space();
+      if (memory.left() && *memory.left() < kPoclBuildBytes)
+        note = "the compiler probably ran out of memory: " + memory.describe() +
+               ", and PoCL's compiler takes about " + mebibytes(kPoclBuildBytes) +
+               " more to build a kernel (raise the limit)";
+    } catch (const std::bad_alloc&) {
+      note.clear();  // Too little memory even to say so: the log alone.
+    }
+    throw BuildError(e.err(), log, options, info.device_name, note);
   }
+  seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::lock_guard relock(mutex);
-  building.erase(key);
   ++stats.programs_built;
   stats.build_seconds += seconds;
   auto& entry = programs[key];
   entry.program = program;
-  built.notify_all();
-  return entry;
+  return entry;  // then `done` (after the lock is released): the waiters find it in the cache
 }
 
 Engine::Impl::PooledKernel Engine::Impl::acquire_kernel(CachedProgram& p) {
