@@ -638,9 +638,11 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
         r["tuned"] = v.tuned;
         const refract::KernelConfig k =
             engine_.config_for(v.trace_options(), v.layout, refract::Outputs{});
-        r["chosen"] = "r" + std::to_string(k.rays_per_item) +
-                      (k.contiguous_walk ? " contiguous" : " interleaved") +
-                      (k.prefetch_rays > 0 ? " prefetch " + std::to_string(k.prefetch_rays) : "");
+        refract::TunedChoice chosen;
+        chosen.rays_per_item = k.rays_per_item;
+        chosen.contiguous_walk = k.contiguous_walk;
+        chosen.prefetch_rays = k.prefetch_rays;
+        r["chosen"] = chosen.knobs();
       }
       r["streaming"] = v.streaming == refract::TraceOptions::Streaming::always  ? "always"
                        : v.streaming == refract::TraceOptions::Streaming::never ? "never"

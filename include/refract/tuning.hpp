@@ -35,7 +35,7 @@ struct REFRACT_ENGINE_API TuningFamily {
 };
 
 /// What a family's automatic choices are, and the measurement that chose them.
-struct TunedChoice {
+struct REFRACT_ENGINE_API TunedChoice {
   TuningFamily family;
   int rays_per_item = 16;        ///< 1, 4, 8 or 16.
   bool contiguous_walk = false;  ///< TraceOptions::WorkSplit::contiguous (else interleaved).
@@ -46,6 +46,14 @@ struct TunedChoice {
   double untuned_seconds[2] = {0, 0};
   double tuned_seconds[2] = {0, 0};
   bool operator==(const TunedChoice&) const = default;
+  /// The knobs as the tuner, `refract tune` and the benchmark print them: "r16 contiguous
+  /// prefetch 64" (no "prefetch" where it is 0).
+  std::string knobs() const;
+  /// The same knobs as `other` (whatever the family and the measurements).
+  bool same_knobs(const TunedChoice& other) const {
+    return rays_per_item == other.rays_per_item && contiguous_walk == other.contiguous_walk &&
+           prefetch_rays == other.prefetch_rays;
+  }
 };
 
 /// The tuning a device's automatic choices follow.

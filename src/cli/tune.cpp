@@ -34,13 +34,6 @@ struct TuneArgs {
   bool quiet = false;
 };
 
-std::string knobs(const TunedChoice& c) {
-  std::string s =
-      "r" + std::to_string(c.rays_per_item) + (c.contiguous_walk ? " contiguous" : " interleaved");
-  if (c.prefetch_rays > 0) s += " prefetch " + std::to_string(c.prefetch_rays);
-  return s;
-}
-
 int run_tune(const TuneArgs& a) {
   TuneOptions o;
   o.methods =
@@ -92,7 +85,7 @@ int run_tune(const TuneArgs& a) {
   for (const TunedChoice& c : t.choices) {
     if (c.tuned_seconds[0] <= 0 || c.tuned_seconds[1] <= 0) continue;
     std::snprintf(line, sizeof line, "%-38s %-28s %-28s %8.2f %8.2f\n", c.family.label().c_str(),
-                  knobs(generic_choice(engine.device(), c.family)).c_str(), knobs(c).c_str(),
+                  generic_choice(engine.device(), c.family).knobs().c_str(), c.knobs().c_str(),
                   c.untuned_seconds[0] / c.tuned_seconds[0],
                   c.untuned_seconds[1] / c.tuned_seconds[1]);
     out << line;

@@ -151,18 +151,6 @@ bool matches(const TuningDatabaseEntry& e, const DeviceInfo& d) {
   return true;
 }
 
-std::string describe(const TunedChoice& c) {
-  std::string s =
-      "r" + std::to_string(c.rays_per_item) + (c.contiguous_walk ? " contiguous" : " interleaved");
-  if (c.prefetch_rays > 0) s += " prefetch " + std::to_string(c.prefetch_rays);
-  return s;
-}
-
-bool same_knobs(const TunedChoice& a, const TunedChoice& b) {
-  return a.rays_per_item == b.rays_per_item && a.contiguous_walk == b.contiguous_walk &&
-         a.prefetch_rays == b.prefetch_rays;
-}
-
 /// Rays in one layout and storage type for the tuner, `capacity` of them: unit normals in every
 /// direction and unit incident directions towards the surface (I·N < 0), from a fixed seed, so
 /// that the stable forms' branches see what a scene gives them; T, R and status as outputs.
@@ -343,7 +331,7 @@ TunedChoice tune_family(FamilyTuner& tuner, const TunedChoice& untuned) {
     try_one(c);
   }
   TunedChoice result = untuned;
-  if (same_knobs(best, untuned)) {
+  if (best.same_knobs(untuned)) {
     for (int s = 0; s < 2; ++s) result.untuned_seconds[s] = result.tuned_seconds[s] = best_times[s];
     return result;
   }
@@ -351,7 +339,7 @@ TunedChoice tune_family(FamilyTuner& tuner, const TunedChoice& untuned) {
   if (tuner.beats(times[1], times[0])) result = best;
   for (int s = 0; s < 2; ++s) {
     result.untuned_seconds[s] = times[0][s];
-    result.tuned_seconds[s] = same_knobs(result, untuned) ? times[0][s] : times[1][s];
+    result.tuned_seconds[s] = result.same_knobs(untuned) ? times[0][s] : times[1][s];
   }
   return result;
 }
@@ -362,6 +350,13 @@ std::filesystem::path tuning_cache_file(const DeviceInfo& d) {
   const std::filesystem::path dir = cache_directory();
   if (dir.empty()) return {};
   return dir / ("tuning-" + device_cache_key(d) + ".json");
+}
+
+std::string TunedChoice::knobs() const {
+  std::string s =
+      "r" + std::to_string(rays_per_item) + (contiguous_walk ? " contiguous" : " interleaved");
+  if (prefetch_rays > 0) s += " prefetch " + std::to_string(prefetch_rays);
+  return s;
 }
 
 std::string TuningFamily::label() const {
@@ -490,8 +485,8 @@ const Tuning& Engine::tune(const TuneOptions& o) {
               std::snprintf(ratios, sizeof ratios, "untuned/tuned %.2f in cache, %.2f from memory",
                             choice.untuned_seconds[0] / choice.tuned_seconds[0],
                             choice.untuned_seconds[1] / choice.tuned_seconds[1]);
-              o.progress(family.label() + ": " + describe(choice) + " (generic " +
-                         describe(untuned) + "), " + ratios);
+              o.progress(family.label() + ": " + choice.knobs() + " (generic " + untuned.knobs() +
+                         "), " + ratios);
             }
           }
     }
