@@ -31,7 +31,6 @@ namespace refract::cli {
 
 namespace {
 
-using tracing::Setup;
 using tracing::TraceArgs;
 
 /// --generate N: a whole number of rays. Checked here, before CLI11 converts it, so that a
@@ -81,20 +80,9 @@ std::string output_shapes_text() {
   return s + " (the directions and scalars in the precision's type)";
 }
 
-/// What the command line itself requires, then the pipeline.
+/// The flags as the library's types (the door's checks), then the pipeline.
 int run_trace(const TraceArgs& args) {
-  if (!args.has_incident && !args.has_generate)
-    throw UsageError("no rays: give --incident I.npy and --normal N.npy, or --generate N");
-  if (!args.has_generate && !args.has_out)
-    throw UsageError("--out DIR is required (it is optional only with --generate)");
-  if (args.has_generate &&
-      args.generate > std::vector<double>().max_size() / 3)  // 3n must not wrap
-    throw UsageError("--generate " + std::to_string(args.generate) +
-                     ": more rays than memory can hold");
-  // The validators have accepted these spellings already.
-  const Setup setup{*parse_method(args.method), *parse_form(args.form),
-                    *parse_precision_flag(args.precision)};
-  return tracing::run_trace_pipeline(args, setup);
+  return tracing::run_trace_pipeline(tracing::make_trace_request(args));
 }
 
 }  // namespace

@@ -1,7 +1,10 @@
-// `refract trace`, the one pipeline (trace_pipeline.hpp): the scene from the flags, the rays and
-// per-ray arrays, the trace through a SceneTracer, the checks of its results, the one output
-// writer and the one summary. The plain --eta1/--eta2 trace is a one-interface scene like any
-// other (constant materials, outputs transmitted, reflected and status, rays from both sides).
+// `refract trace`, the one pipeline (trace_pipeline.hpp) after the door (trace_request.cpp,
+// which has checked every flag): its phases are read_inputs (the rays and per-ray arrays),
+// the scene (built_scene, file_scene), fit_to_scene (the inputs against it and its effects), the
+// trace through a SceneTracer of a DeviceBatch, the checks of its results, and
+// write_and_commit (the one output writer and the one summary). The plain --eta1/--eta2 trace is
+// a one-interface scene like any other (constant materials, outputs transmitted, reflected and
+// status, rays from both sides).
 //
 // The rays are read in any layout the library traces (src/cli/inputs.hpp) and kept as packed xyz
 // in the precision's storage type for every check; the kernel gets them in the layout chosen
@@ -19,8 +22,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cerrno>
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -84,57 +85,21 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 
 // ---- The flags that make the scene ----
 
-/// Throws UsageError naming `flag` unless eta is finite and positive.
-void check_index(double eta, const std::string& flag) {
-  if (!std::isfinite(eta) || !(eta > 0))
-    throw UsageError(flag + " = " + format_number(eta) +
-                     ": a refractive index must be finite and positive");
-}
-
 /// A file scene's constant indices go to a float tier's kernel as float: one that does not
 /// survive the conversion (1e-320, 1e39) is named by file and key here, before the device is
 /// opened (the library's message can name only eta1/eta2).
-void check_float_indices(const TraceArgs& args, const scene::Scene& s, const Setup& setup) {
-  if (needs_fp64(setup.precision)) return;
+void check_float_indices(const TraceRequest& request, const scene::Scene& s) {
+  if (needs_fp64(request.precision)) return;
   for (const auto& [name, m] : s.materials) {
     if (!m.is_constant()) continue;
     const double n = m.index(materials::d_line_nm);
     const float f = static_cast<float>(n);
     if (!std::isfinite(f) || !(f > 0))
-      throw UsageError("--scene " + printable(args.scene_file) + ": /materials/" + name +
+      throw UsageError("--scene " + printable(*request.scene_file) + ": /materials/" + name +
                        ": index " + format_number(n) + " is outside float's range, which " +
-                       "--precision " + args.precision +
+                       "--precision " + request.as_given.precision +
                        " passes the indices in; --precision mixed and double take doubles");
   }
-}
-
-/// --outputs "a,b,c": each an output of refract::output_table, at most once.
-std::vector<std::string> parse_outputs(const std::string& list) {
-  const std::string known(output_names_list());
-  std::vector<std::string> names;
-  std::set<std::string> seen;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = list.find(',', start);
-    std::string item = list.substr(start, comma == std::string::npos ? comma : comma - start);
-    item.erase(0, item.find_first_not_of(" \t"));
-    item.erase(item.find_last_not_of(" \t") + 1);
-    if (item.empty())
-      throw UsageError("--outputs '" + list + "': an empty entry; give a comma-separated list of " +
-                       known);
-    if (!parse_output(item)) {
-      std::vector<std::string> names;
-      for (const auto& row : output_table) names.emplace_back(row.name);
-      throw UsageError("--outputs '" + list + "': unknown output '" + item +
-                       "'; expected some of: " + known + did_you_mean(item, names));
-    }
-    if (!seen.insert(item).second)
-      throw UsageError("--outputs '" + list + "': '" + item + "' is listed twice");
-    names.push_back(item);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return names;
 }
 
 /// The outputs of a plain trace: those the table marks default (T, R and the status).
@@ -143,88 +108,6 @@ std::vector<std::string> default_outputs() {
   for (const auto& row : output_table)
     if (row.default_on) names.emplace_back(row.name);
   return names;
-}
-
-/// A medium of the built scene: a catalogue material, or a constant index (given as a number to
-/// --material1/2, or by --eta1/2). The builder names a constant one medium1 or medium2, since a
-/// catalogue name cannot be redefined.
-struct Medium {
-  std::string flag, text;  ///< As given: "--material1 N-BK7", "--eta2 1.5".
-  const materials::Material* catalogue = nullptr;
-  double index = 0;
-};
-
-Medium parse_material(const std::string& flag, const std::string& text) {
-  Medium m{flag, text};
-  m.catalogue = materials::find_in_catalogue(text);
-  if (m.catalogue) return m;
-  const char* begin = text.c_str();
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(begin, &end);
-  if (text.empty() || end != begin + text.size()) {
-    std::vector<std::string> names;
-    for (const materials::Material& c : materials::catalogue()) names.push_back(c.name);
-    throw UsageError(flag + " '" + text + "': neither a catalogue material (" +
-                     materials::catalogue_names() + ") nor a refractive index" +
-                     did_you_mean(text, names));
-  }
-  check_index(errno == ERANGE && std::fabs(v) > 1 ? std::numeric_limits<double>::infinity() : v,
-              flag);
-  m.index = v;
-  return m;
-}
-
-/// Medium 1 (side 1) or medium 2 (side 2) from --material<side> or --eta<side>.
-Medium medium_from_flags(const TraceArgs& args, int side) {
-  const bool first = side == 1;
-  const std::string material_flag = first ? "--material1" : "--material2";
-  const std::string eta_flag = first ? "--eta1" : "--eta2";
-  if (first ? args.has_material1 : args.has_material2)
-    return parse_material(material_flag, first ? args.material1 : args.material2);
-  if (!(first ? args.has_eta1 : args.has_eta2))
-    throw UsageError(eta_flag + " is required: the index of medium " + std::to_string(side) +
-                     (first ? ", the side N points into" : ", the other side") + " (or give " +
-                     material_flag + " NAME|INDEX, or --scene FILE)");
-  const double eta = first ? args.eta1 : args.eta2;
-  check_index(eta, eta_flag);
-  Medium m{eta_flag, format_number(eta)};
-  m.index = eta;
-  return m;
-}
-
-/// `text` with the whole word `word` (not part of a longer name) replaced by `by`.
-std::string replace_word(std::string text, std::string_view word, const std::string& by) {
-  auto part_of_name = [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '-';
-  };
-  for (std::size_t at = text.find(word); at != std::string::npos; at = text.find(word, at)) {
-    const std::size_t end = at + word.size();
-    if ((at > 0 && part_of_name(text[at - 1])) || (end < text.size() && part_of_name(text[end]))) {
-      at = end;
-      continue;
-    }
-    text.replace(at, word.size(), by);
-    at += by.size();
-  }
-  return text;
-}
-
-/// Indices given as numbers (--eta1, --eta2, --material1 1.5) go through the library's own check
-/// now, before the rays are made or the device is opened, its message naming the flags (the
-/// library's can name only eta1 and eta2). A catalogue material's index depends on the
-/// wavelength and is checked where it is looked up.
-void check_flag_indices(const std::pair<Medium, Medium>& media, Precision precision) {
-  const Medium &m1 = media.first, &m2 = media.second;
-  if (m1.catalogue && m2.catalogue) return;
-  // One side from the catalogue: the other is checked alone (as both indices, ratio 1).
-  const Medium& a = m1.catalogue ? m2 : m1;
-  const Medium& b = m2.catalogue ? m1 : m2;
-  try {
-    check_indices(a.index, b.index, precision);
-  } catch (const ArgumentError& e) {
-    throw ArgumentError(replace_word(replace_word(e.what(), "eta1", a.flag), "eta2", b.flag));
-  }
 }
 
 // ---- The rays and the per-ray arrays ----
@@ -250,13 +133,13 @@ struct RaySource {
 /// --incident and --normal in any layout and float type; one normal may stand for every ray.
 /// Throws UsageError naming both where their counts differ.
 template <class Real>
-Rays<Real> read_rays(const TraceArgs& args, RaySource& source) {
-  const inputs::VectorFile i = inputs::read_vectors(args.incident_file, "--incident");
-  const inputs::VectorFile n = inputs::read_vectors(args.normal_file, "--normal");
+Rays<Real> read_rays(const TraceRequest::RayFiles& files, RaySource& source) {
+  const inputs::VectorFile i = inputs::read_vectors(files.incident, "--incident");
+  const inputs::VectorFile n = inputs::read_vectors(files.normal, "--normal");
   source.normal_broadcast = n.count == 1 && i.count != 1;
   if (n.count != i.count && !source.normal_broadcast)
-    throw UsageError("--normal " + args.normal_file + " holds " + std::to_string(n.count) +
-                     " vectors but --incident " + args.incident_file + " holds " +
+    throw UsageError("--normal " + files.normal + " holds " + std::to_string(n.count) +
+                     " vectors but --incident " + files.incident + " holds " +
                      std::to_string(i.count) +
                      ": every ray needs one incident direction and one normal (or give one "
                      "normal, a (1,3) array, for all of them)");
@@ -271,8 +154,8 @@ Rays<Real> read_rays(const TraceArgs& args, RaySource& source) {
 
 /// --generate N with --seed, rounded to the storage type.
 template <class Real>
-Rays<Real> generated_rays(const TraceArgs& args) {
-  const GeneratedBatch batch = generate_rays(args.generate, args.seed);
+Rays<Real> generated_rays(std::size_t count, std::uint64_t seed) {
+  const GeneratedBatch batch = generate_rays(count, seed);
   Rays<Real> rays;
   rays.incident.assign(batch.incident.begin(), batch.incident.end());
   rays.normal.assign(batch.normal.begin(), batch.normal.end());
@@ -281,19 +164,10 @@ Rays<Real> generated_rays(const TraceArgs& args) {
 
 /// The layout the kernel reads and writes: --layout, else the files' own (half for float16
 /// files where the tier stores float), else packed.
-Layout choose_layout(const TraceArgs& args, const RaySource& source, Precision precision) {
-  if (args.has_layout) {
-    const Layout l = *parse_layout(args.layout);  // the validator has accepted it
-    if (info(l).compact && stores_double(precision))
-      throw UsageError("--layout " + args.layout + " stores " +
-                       (l == Layout::half ? "binary16 components" : "32-bit octahedral codes") +
-                       " but --precision " + args.precision +
-                       " stores float64: use a float tier (float-fast, float, float-correct or "
-                       "mixed) or another layout");
-    return l;
-  }
+Layout choose_layout(const TraceRequest& request, const RaySource& source) {
+  if (request.layout) return *request.layout;
   if (source.generated) return Layout::packed;
-  if (source.float16 && source.files_layout == Layout::packed && !stores_double(precision))
+  if (source.float16 && source.files_layout == Layout::packed && !stores_double(request.precision))
     return Layout::half;
   return source.files_layout;
 }
@@ -386,11 +260,11 @@ struct Wavelengths {
   bool generated = false;  ///< --generate made them, over the scene's range.
 };
 
-Wavelengths read_wavelengths(const TraceArgs& args) {
+Wavelengths read_wavelengths(const std::optional<std::string>& file) {
   Wavelengths w;
-  if (!args.has_wavelength) return w;
+  if (!file) return w;
   w.given = true;
-  w.nm = inputs::read_wavelengths(args.wavelength_file);
+  w.nm = inputs::read_wavelengths(*file);
   return w;
 }
 
@@ -408,9 +282,9 @@ bool look_like_micrometres(const std::vector<double>& nm) {
 
 /// Interface indices as the kernel reads them (int32). An index int32 cannot hold is out of
 /// range of any scene: it becomes -1 rather than wrapping round into a valid one.
-std::vector<std::int32_t> read_interfaces(const TraceArgs& args) {
-  if (!args.has_interface) return {};
-  const std::vector<std::int64_t> wide = inputs::read_interfaces(args.interface_file);
+std::vector<std::int32_t> read_interfaces(const std::optional<std::string>& file) {
+  if (!file) return {};
+  const std::vector<std::int64_t> wide = inputs::read_interfaces(*file);
   std::vector<std::int32_t> idx(wide.size());
   std::transform(wide.begin(), wide.end(), idx.begin(), [](std::int64_t v) {
     return v < std::numeric_limits<std::int32_t>::min() ||
@@ -440,10 +314,9 @@ std::optional<std::pair<double, double>> finite_range(const std::vector<double>&
 }
 
 /// "--wavelength W.npy (4 values, 0.45-0.65): these look like µm; ...".
-UsageError micrometres_error(const TraceArgs& args, const std::vector<double>& nm,
+UsageError micrometres_error(const std::string& file, const std::vector<double>& nm,
                              std::pair<double, double> range, const std::string& context) {
-  return UsageError("--wavelength " + args.wavelength_file + " (" +
-                    range_text(nm, range.first, range.second, "") +
+  return UsageError("--wavelength " + file + " (" + range_text(nm, range.first, range.second, "") +
                     "): these look like µm; wavelengths are in nm (" + general(range.first) +
                     " µm = " + general(range.first * 1000) + " nm)" + context);
 }
@@ -458,17 +331,18 @@ std::string bare_message(const scene::SceneError& e) {
 }
 
 /// "--outputs LIST with --fresnel MODEL", as given: what changed a scene's outputs or model.
-std::string override_flags(const TraceArgs& args) {
+std::string override_flags(const TraceRequest& request) {
   std::string flags;
-  if (args.has_outputs) flags += "--outputs " + args.outputs;
-  if (args.has_fresnel) flags += (flags.empty() ? "" : " with ") + ("--fresnel " + args.fresnel);
+  if (request.outputs) flags += "--outputs " + request.as_given.outputs;
+  if (request.fresnel)
+    flags += (flags.empty() ? "" : " with ") + ("--fresnel " + request.as_given.fresnel);
   return flags.empty() ? "the default outputs" : flags;
 }
 
 /// One interface between medium 1 (outside: N points into it) and medium 2 (inside), rays from
 /// both sides, carrying the wavelengths given (the scene's range is their min-max).
-scene::Scene built_scene(const TraceArgs& args, const Medium& m1, const Medium& m2,
-                         const Wavelengths& w, const std::vector<std::string>& outputs) {
+scene::Scene built_scene(const TraceRequest& request, const Wavelengths& w) {
+  const auto& [m1, m2] = *request.media;
   scene::Builder b(m1.flag + " " + m1.text + " " + m2.flag + " " + m2.text);
   auto name_of = [&](const Medium& m, const char* own_name) {
     if (m.catalogue) return m.catalogue->name;
@@ -482,45 +356,47 @@ scene::Scene built_scene(const TraceArgs& args, const Medium& m1, const Medium& 
   // depend on them.
   const std::optional<std::pair<double, double>> range = finite_range(w.nm);
   if (range) b.wavelength_nm(range->first, range->second);
-  for (const std::string& o : outputs) b.output(o);
-  if (args.has_fresnel) b.fresnel(*parse_fresnel(args.fresnel));
+  for (const std::string& o : request.outputs.value_or(default_outputs())) b.output(o);
+  if (request.fresnel) b.fresnel(*request.fresnel);
   try {
     return b.build();
   } catch (const scene::SceneError& e) {
     // No JSON file was read: the messages name the flags, not a scene's name and pointer.
     if (range && e.pointer().starts_with("/rays/wavelength_nm")) {
-      if (look_like_micrometres(w.nm)) throw micrometres_error(args, w.nm, *range, "");
-      throw UsageError("--wavelength " + args.wavelength_file + " (" +
+      if (look_like_micrometres(w.nm))
+        throw micrometres_error(*request.wavelength_file, w.nm, *range, "");
+      throw UsageError("--wavelength " + *request.wavelength_file + " (" +
                        range_text(w.nm, range->first, range->second) + "): " + bare_message(e));
     }
     if (e.pointer().starts_with("/outputs") || e.pointer().starts_with("/fresnel"))
-      throw UsageError(override_flags(args) + ": " + bare_message(e));
+      throw UsageError(override_flags(request) + ": " + bare_message(e));
     throw UsageError(e.source() + ": " + bare_message(e));
   }
 }
 
 /// The scene file, with --outputs and --fresnel in place of its own where given: the document is
 /// changed and read again, so the same checks apply to the result.
-scene::Scene file_scene(const TraceArgs& args, const std::vector<std::string>& outputs) {
+scene::Scene file_scene(const TraceRequest& request) {
+  const std::string& file = *request.scene_file;
   try {
-    scene::Scene s = scene::parse_file(args.scene_file);
-    if (!args.has_outputs && !args.has_fresnel) return s;
-    std::ifstream in(args.scene_file, std::ios::binary);
+    scene::Scene s = scene::parse_file(file);
+    if (!request.outputs && !request.fresnel) return s;
+    std::ifstream in(file, std::ios::binary);
     std::ostringstream text;
     text << in.rdbuf();
     nlohmann::json doc = nlohmann::json::parse(text.str());
-    if (args.has_outputs) doc["outputs"] = outputs;
-    if (args.has_fresnel) doc["fresnel"] = args.fresnel;
+    if (request.outputs) doc["outputs"] = *request.outputs;
+    if (request.fresnel) doc["fresnel"] = to_string(*request.fresnel);
     try {
       return scene::parse(doc, s.source);
     } catch (const scene::SceneError& e) {
-      throw UsageError(override_flags(args) + ": " + e.what());
+      throw UsageError(override_flags(request) + ": " + e.what());
     }
   } catch (const scene::SceneError& e) {
     throw UsageError(std::string("--scene ") + e.what());
   } catch (const nlohmann::json::exception& e) {
     // parse_file read the same bytes: only a file changed in between gets here.
-    throw UsageError("--scene " + args.scene_file + ": " + e.what());
+    throw UsageError("--scene " + file + ": " + e.what());
   }
 }
 
@@ -577,10 +453,9 @@ void check_sides(Rays<Real>& rays, const scene::Scene& s, bool generated) {
 /// such rays there are (|v|^2 more than 32 u of the storage from 1, u = 2^-24 or 2^-53: a unit
 /// vector rounded to float or double is within 3 u).
 template <class Real>
-void warn_non_unit_textbook_inputs(const Rays<Real>& rays, const TraceArgs& args,
-                                   const Setup& setup) {
-  if (setup.form != Form::textbook || args.quiet) return;
-  const bool incident_too = setup.method != Method::whitted;
+void warn_non_unit_textbook_inputs(const Rays<Real>& rays, const TraceRequest& request) {
+  if (request.form != Form::textbook || request.quiet) return;
+  const bool incident_too = request.method != Method::whitted;
   const double tolerance = 32 * std::numeric_limits<Real>::epsilon() / 2;
   std::size_t count = 0, first = 0;
   double worst = 0;
@@ -680,7 +555,7 @@ std::string value_text(const std::vector<Real>& v, ElementKind kind, std::size_t
 // can return NaN or Inf while the status claims a result. Such numbers must not reach a caller
 // who trusts them. Without a status every ray is checked: invalid input gives zeros, never NaN.
 template <class Real>
-void reject_non_finite(const Results<Real>& r, const TraceArgs& args, const Setup& setup) {
+void reject_non_finite(const Results<Real>& r, const TraceRequest& request) {
   const std::vector<std::uint8_t>& status = r.status();
   for (std::size_t k = 0; k < status.size(); ++k)
     if (status[k] > 2)
@@ -711,9 +586,10 @@ void reject_non_finite(const Results<Real>& r, const TraceArgs& args, const Setu
       (status.empty() ? ""
                       : " although their status is 0 (refracted) or 1 (total internal "
                         "reflection)") +
-      "; first: ray " + std::to_string(first) + values + ". Method '" + args.method +
-      "' with form '" + args.form + "' " +
-      (setup.form == Form::stable
+      "; first: ray " + std::to_string(first) + values + ". Method '" +
+      std::string(to_string(request.method)) + "' with form '" +
+      std::string(to_string(request.form)) + "' " +
+      (request.form == Form::stable
            ? "promises finite outputs for every input it accepts: this is a defect of refract "
              "(please report it with the inputs)"
            : "cannot handle these inputs (try --form stable)") +
@@ -794,16 +670,15 @@ std::set<std::string> own_file_names() {
 
 /// The input files of the run: those inside DIR are carried over into the new DIR (an --incident
 /// DIR/incident.npy of an earlier --generate run stays beside the outputs traced from it).
-std::vector<fs::path> input_files(const TraceArgs& args) {
+std::vector<fs::path> input_files(const TraceRequest& request) {
   std::vector<fs::path> files;
-  for (const auto& [given, file] : {std::pair{args.has_incident, args.incident_file},
-                                    {args.has_incident, args.normal_file},
-                                    {args.has_wavelength, args.wavelength_file},
-                                    {args.has_interface, args.interface_file},
-                                    {args.has_stokes, args.stokes_file},
-                                    {args.has_path_length, args.path_length_file},
-                                    {args.has_scene, args.scene_file}})
-    if (given) files.push_back(fs::absolute(file));
+  if (request.ray_files) {
+    files.push_back(fs::absolute(request.ray_files->incident));
+    files.push_back(fs::absolute(request.ray_files->normal));
+  }
+  for (const auto* file : {&request.wavelength_file, &request.interface_file, &request.stokes_file,
+                           &request.path_length_file, &request.scene_file})
+    if (*file) files.push_back(fs::absolute(**file));
   return files;
 }
 
@@ -859,7 +734,7 @@ struct Timing {
   std::optional<double> warm_seconds;  ///< The second, warm call (up to steady_state_limit).
 };
 
-nlohmann::json summary_json(const TraceArgs& args, const Setup& setup, const DeviceInfo& device,
+nlohmann::json summary_json(const TraceRequest& request, const DeviceInfo& device,
                             const SceneTracer& tracer, std::size_t rays, const Timing& time,
                             const Sanity& s, double unit_roundoff, const RaySource& source,
                             Layout layout, const Wavelengths& w) {
@@ -874,9 +749,9 @@ nlohmann::json summary_json(const TraceArgs& args, const Setup& setup, const Dev
   j["device_index"] = device.device_index;
   j["device_info"] = device_json(device);  // the library's device-information record
   j["rays"] = rays;
-  j["method"] = to_string(setup.method);
-  j["form"] = to_string(setup.form);
-  j["precision"] = to_string(setup.precision);
+  j["method"] = to_string(request.method);
+  j["form"] = to_string(request.form);
+  j["precision"] = to_string(request.precision);
   j["layout"] = to_string(layout);
   j["scene"] = tracer.scene().source;
   // As the kernel received them (float for the float tiers); null for per-ray indices.
@@ -892,15 +767,15 @@ nlohmann::json summary_json(const TraceArgs& args, const Setup& setup, const Dev
   }
   j["effects"] = fx;
   j["table_max_error"] = tracer.table_max_error();
-  j["generated"] = args.has_generate;
-  if (args.has_generate) j["seed"] = args.seed;
+  j["generated"] = request.generate.has_value();
+  if (request.generate) j["seed"] = request.seed;
   j["wavelengths_generated"] = w.generated;
   j["inputs"] = source.generated ? nlohmann::json(nullptr)
                                  : nlohmann::json{{"incident", source.incident_form},
                                                   {"normal", source.normal_form},
                                                   {"normal_broadcast", source.normal_broadcast},
                                                   {"rounded_to_float32", source.rounded}};
-  j["out"] = args.has_out ? nlohmann::json(args.out_dir) : nlohmann::json(nullptr);
+  j["out"] = request.out_dir ? nlohmann::json(*request.out_dir) : nlohmann::json(nullptr);
   j["status_counts"] =
       s.refracted ? nlohmann::json{{"refracted", *s.refracted},
                                    {"total_internal_reflection", *s.total_internal_reflection},
@@ -920,13 +795,12 @@ nlohmann::json summary_json(const TraceArgs& args, const Setup& setup, const Dev
 }
 
 /// One line: where the rays came from, the layout they are traced in, what was rounded.
-std::string inputs_line(const TraceArgs& args, const RaySource& source, Layout layout,
-                        const Setup& setup, const Wavelengths& w,
-                        std::optional<std::pair<double, double>> range) {
+std::string inputs_line(const TraceRequest& request, const RaySource& source, Layout layout,
+                        const Wavelengths& w, std::optional<std::pair<double, double>> range) {
   std::string line;
   if (source.generated) {
-    line = "generated (--generate " + std::to_string(args.generate) + " --seed " +
-           std::to_string(args.seed) + ")";
+    line = "generated (--generate " + std::to_string(*request.generate) + " --seed " +
+           std::to_string(request.seed) + ")";
   } else {
     line = "--incident " + source.incident_form + ", --normal " + source.normal_form +
            (source.normal_broadcast ? " (one normal for every ray)" : "");
@@ -936,7 +810,7 @@ std::string inputs_line(const TraceArgs& args, const RaySource& source, Layout l
     line += " (the directions rounded to its encoding)";
   if (source.rounded)
     line += "; float64 values rounded to float32, the storage of --precision " +
-            std::string(to_string(setup.precision));
+            std::string(to_string(request.precision));
   if (w.generated && range)
     line += "; wavelengths generated uniformly over " + general(range->first) + "-" +
             general(range->second) + " nm";
@@ -1020,8 +894,8 @@ void print_summary(std::ostream& out, const nlohmann::json& j, const Sanity& s,
 /// with --quiet.
 class Progress {
  public:
-  Progress(const TraceArgs& args, std::size_t rays)
-      : on_(!args.quiet && rays >= (std::size_t{1} << 20) && ::isatty(STDERR_FILENO) == 1) {}
+  Progress(const TraceRequest& request, std::size_t rays)
+      : on_(!request.quiet && rays >= (std::size_t{1} << 20) && ::isatty(STDERR_FILENO) == 1) {}
   Progress(const Progress&) = delete;
   Progress& operator=(const Progress&) = delete;
   ~Progress() {
@@ -1050,247 +924,204 @@ std::uint64_t host_bytes_per_ray(Outputs wanted, Layout layout, Precision precis
   return bytes + (stokes ? 4 * sizeof(Real) : 0) + (wavelengths ? sizeof(Real) : 0);
 }
 
+/// The rays and every per-ray array of the run, read (or generated) and checked against each
+/// other; what the scene adds (generated wavelengths and interface indices) comes in
+/// fit_to_scene.
 template <class Real>
-int trace_as(const TraceArgs& args, const Setup& setup) {
-  // Everything about the flags and inputs is checked before anything is written; what depends
-  // only on them, before the device is opened.
-  const std::vector<std::string> listed =
-      args.has_outputs ? parse_outputs(args.outputs) : std::vector<std::string>{};
-  std::optional<std::pair<Medium, Medium>> media;
-  if (!args.has_scene) {
-    Medium m1 = medium_from_flags(args, 1);  // medium 1 first: its flag is named first
-    media.emplace(std::move(m1), medium_from_flags(args, 2));
-    check_flag_indices(*media, setup.precision);
-  }
+struct Inputs {
   RaySource source;
-  source.generated = args.has_generate;
-  if (args.has_generate)  // drawn in double, then rounded: both copies live at once
-    require_host_memory(6 * (sizeof(double) + sizeof(Real)), args.generate,
-                        "--generate " + std::to_string(args.generate) +
+  Rays<Real> rays;
+  Layout layout = Layout::packed;
+  Wavelengths w;
+  std::vector<std::int32_t> interface_index;
+  bool interfaces_generated = false;  ///< --generate drew them, over the scene's interfaces.
+  std::vector<double> stokes;         ///< S0..S3 per ray.
+  std::vector<double> path_length;
+  std::size_t count() const { return rays.count(); }
+};
+
+/// The first phase: the files (or --generate), each per-ray array holding one value per ray.
+template <class Real>
+Inputs<Real> read_inputs(const TraceRequest& request) {
+  Inputs<Real> in;
+  in.source.generated = request.generate.has_value();
+  if (request.generate) {
+    // Drawn in double, then rounded: both copies live at once.
+    require_host_memory(6 * (sizeof(double) + sizeof(Real)), *request.generate,
+                        "--generate " + std::to_string(*request.generate) +
                             ": the rays (drawn in double, then rounded)");
-  Rays<Real> rays = args.has_generate ? generated_rays<Real>(args) : read_rays<Real>(args, source);
-  const Layout layout = choose_layout(args, source, setup.precision);
-  const std::size_t n = rays.count();
-  Wavelengths w = read_wavelengths(args);
-  std::vector<std::int32_t> interface_index = read_interfaces(args);
-  auto same_count = [&](std::size_t size, const char* flag, const std::string& file) {
-    if (size != n)
-      throw UsageError(std::string(flag) + " " + file + " holds " + std::to_string(size) +
+    in.rays = generated_rays<Real>(*request.generate, request.seed);
+  } else {
+    in.rays = read_rays<Real>(*request.ray_files, in.source);
+  }
+  in.layout = choose_layout(request, in.source);
+  const std::size_t n = in.count();
+  in.w = read_wavelengths(request.wavelength_file);
+  in.interface_index = read_interfaces(request.interface_file);
+  auto same_count = [&](std::size_t size, const char* flag, const std::optional<std::string>& f) {
+    if (f && size != n)
+      throw UsageError(std::string(flag) + " " + *f + " holds " + std::to_string(size) +
                        " values but there are " + std::to_string(n) + " rays: give one per ray");
   };
-  if (w.given) same_count(w.nm.size(), "--wavelength", args.wavelength_file);
-  if (args.has_interface) same_count(interface_index.size(), "--interface", args.interface_file);
-  const std::vector<double> stokes_in =
-      args.has_stokes ? inputs::read_stokes(args.stokes_file) : std::vector<double>{};
-  if (args.has_stokes) same_count(stokes_in.size() / 4, "--stokes", args.stokes_file);
-  const std::vector<double> path_in = args.has_path_length
-                                          ? inputs::read_path_lengths(args.path_length_file)
-                                          : std::vector<double>{};
-  if (args.has_path_length) same_count(path_in.size(), "--path-length", args.path_length_file);
+  same_count(in.w.nm.size(), "--wavelength", request.wavelength_file);
+  same_count(in.interface_index.size(), "--interface", request.interface_file);
+  if (request.stokes_file) in.stokes = inputs::read_stokes(*request.stokes_file);
+  same_count(in.stokes.size() / 4, "--stokes", request.stokes_file);
+  if (request.path_length_file)
+    in.path_length = inputs::read_path_lengths(*request.path_length_file);
+  same_count(in.path_length.size(), "--path-length", request.path_length_file);
+  return in;
+}
 
-  const scene::Scene s = media ? built_scene(args, media->first, media->second, w,
-                                             args.has_outputs ? listed : default_outputs())
-                               : file_scene(args, listed);
+/// The second phase: the inputs against the scene and what its analysis says the rays must
+/// carry, all before the device is opened. Rays are rounded to the layout's encoding and turned
+/// to the scene's side (generated ones) or refused (read ones); generated rays get generated
+/// wavelengths and interface indices where the scene needs them.
+template <class Real>
+void fit_to_scene(Inputs<Real>& in, const TraceRequest& request, const scene::Scene& s,
+                  const effects::Explained& analysis) {
+  Wavelengths& w = in.w;
   if (w.given && !s.wavelength_nm)
-    throw UsageError("--wavelength " + args.wavelength_file + ": the rays of scene '" + s.source +
-                     "' carry no wavelength (it has no rays.wavelength_nm)");
-  if (w.given && media == std::nullopt) {
+    throw UsageError("--wavelength " + *request.wavelength_file + ": the rays of scene '" +
+                     s.source + "' carry no wavelength (it has no rays.wavelength_nm)");
+  if (w.given && !request.media) {
     // A file scene's range is its own: wavelengths outside it are invalid rays (status 2), but
     // micrometres taken for nanometres would make every ray invalid.
     const auto range = finite_range(w.nm);
     const auto [lo, hi] = *s.wavelength_nm;
     if (range && look_like_micrometres(w.nm) && (range->first < lo || range->second > hi))
       throw micrometres_error(
-          args, w.nm, *range,
+          *request.wavelength_file, w.nm, *range,
           "; the rays of scene '" + s.source + "' span " + general(lo) + "-" + general(hi) + " nm");
   }
-  round_to_layout(rays, layout, setup.precision);
-  check_sides(rays, s, args.has_generate);
-  round_to_layout(rays, layout, setup.precision);  // a generated ray turned round
-  warn_non_unit_textbook_inputs(rays, args, setup);
+  round_to_layout(in.rays, in.layout, request.precision);
+  check_sides(in.rays, s, in.source.generated);
+  round_to_layout(in.rays, in.layout, request.precision);  // a generated ray turned round
+  warn_non_unit_textbook_inputs(in.rays, request);
 
-  // What the scene's analysis says the rays must carry, checked before the device is opened; the
-  // tracer takes this analysis instead of running it again.
-  effects::Explained analysis = effects::analyse(s);
+  const std::size_t n = in.count();
   const bool needs_wavelength = analysis.effects.needs_wavelength();
   const bool needs_interface_index = analysis.effects.per_ray_interfaces;
-  if (!w.given && needs_wavelength && args.has_generate && s.wavelength_nm) {
+  if (!w.given && needs_wavelength && request.generate && s.wavelength_nm) {
     // Generated rays get generated wavelengths: uniform over the scene's range.
-    w.nm = generate_wavelengths(n, args.seed, s.wavelength_nm->first, s.wavelength_nm->second);
+    w.nm = generate_wavelengths(n, request.seed, s.wavelength_nm->first, s.wavelength_nm->second);
     w.generated = true;
   }
   if (!w.given && !w.generated && needs_wavelength)
     throw UsageError("--wavelength W.npy is required: " + analysis.reason("dispersion"));
-  if (args.has_interface && !needs_interface_index)
-    throw UsageError("--interface " + args.interface_file + ": scene '" + s.source +
+  if (request.interface_file && !needs_interface_index)
+    throw UsageError("--interface " + *request.interface_file + ": scene '" + s.source +
                      "' has one interface; per-ray interface indices apply to several");
   // Generated rays of a scene with several interfaces get generated indices: uniform over them.
-  const bool interfaces_generated =
-      !args.has_interface && needs_interface_index && args.has_generate;
-  if (interfaces_generated)
-    interface_index = generate_interfaces(n, args.seed, s.interfaces.size());
-  if (!args.has_interface && !interfaces_generated && needs_interface_index)
+  in.interfaces_generated = !request.interface_file && needs_interface_index && request.generate;
+  if (in.interfaces_generated)
+    in.interface_index = generate_interfaces(n, request.seed, s.interfaces.size());
+  if (!request.interface_file && !in.interfaces_generated && needs_interface_index)
     throw UsageError("--interface IDX.npy is required: scene '" + s.source + "' has " +
                      std::to_string(s.interfaces.size()) +
                      " interfaces and each ray says which it meets (0 to " +
                      std::to_string(s.interfaces.size() - 1) + "; --generate draws them)");
-  if (args.has_stokes != analysis.effects.polarisation)
-    throw UsageError(args.has_stokes
-                         ? "--stokes " + args.stokes_file + ": scene '" + s.source +
+  if (request.stokes_file.has_value() != analysis.effects.polarisation)
+    throw UsageError(request.stokes_file
+                         ? "--stokes " + *request.stokes_file + ": scene '" + s.source +
                                "' lists no stokes_* output"
                          : "--stokes S.npy is required: " + analysis.reason("polarisation"));
-  if (args.has_path_length != analysis.effects.absorption)
-    throw UsageError(args.has_path_length
-                         ? "--path-length " + args.path_length_file + ": scene '" + s.source +
+  if (request.path_length_file.has_value() != analysis.effects.absorption)
+    throw UsageError(request.path_length_file
+                         ? "--path-length " + *request.path_length_file + ": scene '" + s.source +
                                "' lists no transmittance output"
                          : "--path-length D.npy is required: " + analysis.reason("absorption"));
-  // The output directory is locked and its fresh temporary made before the device is opened: a
-  // second writer of DIR, or a DIR that cannot be replaced, fails before any work.
-  io::OutputTransaction transaction;
-  fs::path staging;
-  if (args.json) {
-    // The summary's strings must encode as JSON: checked now, not after the trace.
-    require_utf8("--out", args.out_dir);
-    require_utf8("--scene", args.scene_file);
-  }
-  if (args.has_out)
-    staging = transaction.add_directory("--out", args.out_dir, own_file_names(), input_files(args));
-  if (args.scene_flags() && !args.quiet) print_effects(s, analysis);
-  if (w.given && !needs_wavelength)
-    std::cerr << "refract: warning: --wavelength is not needed: " << analysis.reason("dispersion")
-              << '\n';
+}
 
-  if (args.has_scene) check_float_indices(args, s, setup);
-  check_opencl_can_start();
-  Engine engine;
-  explain_aborts();  // again: LLVM's own SIGABRT handler went over it as PoCL started
-  if (!args.quiet) std::cerr << "refract: device: " << engine.device().describe() << '\n';
-  TraceOptions options;
-  options.method = setup.method;
-  options.form = setup.form;
-  options.precision = setup.precision;
-  SceneTracer tracer(engine, s, std::move(analysis), options);
-  // The kernel is built (or taken from PoCL's cache) before the outputs are allocated, so that
-  // the compiler has the memory they will take (it aborts the process from inside LLVM where it
-  // runs out), and before the clock starts, so that the throughput is the trace's; this also
-  // refuses a tier the device lacks when n = 0.
-  Timing time;
-  warn_if_opencl_may_run_out(kPoclBuildBytes, "more to build a kernel its cache does not hold");
-  {
-    Progress progress(args, n);
-    progress.say("building the kernel...");
-    const auto build_start = std::chrono::steady_clock::now();
-    tracer.warm_up();
-    time.build_seconds = seconds_since(build_start);
-  }
-  // Under a memory limit, what is still to allocate is checked against what the limit leaves
-  // now that the device is open and the kernel built, before allocating it.
-  const std::uint64_t outputs_per_ray = host_bytes_per_ray<Real>(
-      tracer.outputs(), layout, setup.precision, args.has_stokes, !w.nm.empty());
-  require_host_memory(outputs_per_ray, n, "the outputs of " + std::to_string(n) + " rays");
-
-  // The batch in the layout chosen: packed rays and outputs are the arrays themselves; other
-  // layouts get their own direction arrays, decoded into the packed results after the trace.
-  Results<Real> r(tracer.outputs(), n);
-  const std::vector<Real> wavelength(w.nm.begin(), w.nm.end());
-  const bool packed = layout == Layout::packed;
+/// The batch the kernel reads and writes, in the layout chosen, and the arrays its views point
+/// into: packed rays and outputs are the arrays themselves; other layouts get their own
+/// direction arrays, decoded into the packed results after the trace (decode_results).
+template <class Real>
+struct DeviceBatch {
+  HostBatch batch;
   LayoutArray incident, normal;
   PerOutput<LayoutArray> vectors;
-  HostBatch batch;
-  batch.layout = layout;
-  batch.count = n;
-  if (packed) {
-    batch.incident = rays.incident;
-    batch.normal = rays.normal;
-  } else {
-    incident = LayoutArray(layout, setup.precision, n);
-    normal = LayoutArray(layout, setup.precision, n);
-    incident.encode(rays.incident);
-    normal.encode(rays.normal);
-    batch.incident = incident.const_view();
-    batch.normal = normal.const_view();
-  }
-  if (tracer.needs_wavelength()) batch.wavelength = wavelength;
-  if (tracer.needs_interface_index()) batch.interface_index = interface_index;
-  // The Stokes vectors, one input per component (the table's four scalar inputs).
-  std::array<std::vector<Real>, 4> stokes;
-  if (args.has_stokes) {
-    for (std::size_t c = 0; c < 4; ++c) {
-      stokes[c].resize(n);
-      for (std::size_t k = 0; k < n; ++k) stokes[c][k] = static_cast<Real>(stokes_in[4 * k + c]);
-    }
-    batch.stokes_s0 = stokes[0];
-    batch.stokes_s1 = stokes[1];
-    batch.stokes_s2 = stokes[2];
-    batch.stokes_s3 = stokes[3];
-  }
-  const std::vector<Real> path_length(path_in.begin(), path_in.end());
-  if (args.has_path_length) batch.path_length = path_length;
-  for (const auto& row : output_table) {
-    if (!r.wanted.has(row.id)) continue;
-    if (row.kind == ElementKind::byte) {
-      batch[row.id] = r.bytes[row.id];
-    } else if (row.kind == ElementKind::vector && !packed) {
-      vectors[row.id] = LayoutArray(layout, setup.precision, n);
-      batch[row.id] = vectors[row.id].view();
+  std::vector<Real> wavelength, path_length;
+  std::array<std::vector<Real>, 4> stokes;  ///< One input per component (the table's four).
+
+  DeviceBatch(const DeviceBatch&) = delete;
+  DeviceBatch& operator=(const DeviceBatch&) = delete;
+  DeviceBatch(const Inputs<Real>& in, const SceneTracer& tracer, Results<Real>& r,
+              Precision precision)
+      : wavelength(in.w.nm.begin(), in.w.nm.end()),
+        path_length(in.path_length.begin(), in.path_length.end()) {
+    const std::size_t n = in.count();
+    const Layout layout = in.layout;
+    batch.layout = layout;
+    batch.count = n;
+    if (layout == Layout::packed) {
+      batch.incident = in.rays.incident;
+      batch.normal = in.rays.normal;
     } else {
-      batch[row.id] = r.reals[row.id];
+      incident = LayoutArray(layout, precision, n);
+      normal = LayoutArray(layout, precision, n);
+      incident.encode(in.rays.incident);
+      normal.encode(in.rays.normal);
+      batch.incident = incident.const_view();
+      batch.normal = normal.const_view();
+    }
+    if (tracer.needs_wavelength()) batch.wavelength = wavelength;
+    if (tracer.needs_interface_index()) batch.interface_index = in.interface_index;
+    if (!in.stokes.empty()) {
+      for (std::size_t c = 0; c < 4; ++c) {
+        stokes[c].resize(n);
+        for (std::size_t k = 0; k < n; ++k) stokes[c][k] = static_cast<Real>(in.stokes[4 * k + c]);
+      }
+      batch.stokes_s0 = stokes[0];
+      batch.stokes_s1 = stokes[1];
+      batch.stokes_s2 = stokes[2];
+      batch.stokes_s3 = stokes[3];
+    }
+    if (!in.path_length.empty()) batch.path_length = path_length;
+    for (const auto& row : output_table) {
+      if (!r.wanted.has(row.id)) continue;
+      if (row.kind == ElementKind::byte) {
+        batch[row.id] = r.bytes[row.id];
+      } else if (row.kind == ElementKind::vector && layout != Layout::packed) {
+        vectors[row.id] = LayoutArray(layout, precision, n);
+        batch[row.id] = vectors[row.id].view();
+      } else {
+        batch[row.id] = r.reals[row.id];
+      }
     }
   }
 
-  // A batch small enough is traced a second time: the warm call is what a program calling the
-  // library in a loop gets.
-  {
-    Progress progress(args, n);
-    progress.say("tracing " + std::to_string(n) + " rays...");
-    const auto start = std::chrono::steady_clock::now();
-    tracer.trace(batch);
-    time.first_seconds = seconds_since(start);
-    if (n > 0 && n <= steady_state_limit) {
-      progress.say("tracing " + std::to_string(n) + " rays again (warm second call)...");
-      const auto again = std::chrono::steady_clock::now();
-      tracer.trace(batch);
-      time.warm_seconds = seconds_since(again);
-    }
-  }
-  if (!packed)
+  /// The direction outputs of a layout other than packed, decoded into the packed results.
+  void decode_results(Results<Real>& r) {
+    if (batch.layout == Layout::packed) return;
     for (const auto& row : output_table)
       if (r.wanted.has(row.id) && row.kind == ElementKind::vector)
         vectors[row.id].decode(r.reals[row.id]);
+  }
+};
 
-  reject_non_finite(r, args, setup);
-  const Sanity sanity = sanity_figures(rays, r, tracer.fixed_indices());
-
-  // The storage's rounding, or the layout's encoding where that is coarser.
-  const double unit_roundoff =
-      std::max<double>(std::numeric_limits<Real>::epsilon() / 2, info(layout).output_quantum);
-  nlohmann::json summary = summary_json(args, setup, engine.device(), tracer, n, time, sanity,
-                                        unit_roundoff, source, layout, w);
-  summary["interfaces_generated"] = interfaces_generated;
-  // Everything is produced before anything is made visible: the summary for stdout (whose JSON
-  // cannot fail to encode: its strings were checked before the trace), the files and DIR's own
-  // summary.json (invalid UTF-8 in a path written as U+FFFD there).
-  std::ostringstream text;
-  if (args.json)
-    text << summary.dump() << '\n';
-  else
-    print_summary(text, summary, sanity, tracer, unit_roundoff,
-                  inputs_line(args, source, layout, setup, w, s.wavelength_nm));
-  if (args.has_out) {
-    // A write that fails (a full disk, a quota) is named by --out and the file, not by the
-    // hidden temporary the user never asked for.
+/// The last phase: the files and DIR/summary.json into the transaction's fresh directory, then
+/// stdout, then the commit. A write that fails (a full disk, a quota) is named by --out and the
+/// file, not by the hidden temporary the user never asked for.
+template <class Real>
+void write_and_commit(const TraceRequest& request, io::OutputTransaction& transaction,
+                      const fs::path& staging, const Inputs<Real>& in, const Results<Real>& r,
+                      const std::vector<Real>& wavelength, const nlohmann::json& summary,
+                      const std::string& text) {
+  if (request.out_dir) {
+    const std::string& dir = *request.out_dir;
     auto failed = [&](const fs::path& file, std::string_view what) {
       const std::size_t quote = what.rfind("': ");
       const std::string_view reason =
           quote == std::string_view::npos ? what : what.substr(quote + 3);
-      return io::OutputError(false, "--out " + args.out_dir + ": cannot write " +
-                                        file.filename().string() + ": " + std::string(reason) +
-                                        "; nothing was written (" + args.out_dir +
-                                        " is as it was)");
+      return io::OutputError(false, "--out " + dir + ": cannot write " + file.filename().string() +
+                                        ": " + std::string(reason) + "; nothing was written (" +
+                                        dir + " is as it was)");
     };
     try {
-      write_outputs(staging, rays, r, args.has_generate, w.generated ? &wavelength : nullptr,
-                    interfaces_generated ? &interface_index : nullptr);
+      write_outputs(staging, in.rays, r, in.source.generated,
+                    in.w.generated ? &wavelength : nullptr,
+                    in.interfaces_generated ? &in.interface_index : nullptr);
     } catch (const npy::Error& e) {
       throw failed(e.file(), e.what());
     }
@@ -1305,16 +1136,106 @@ int trace_as(const TraceArgs& args, const Setup& setup) {
   // stdout before the commit: a closed pipe or a full disk there is exit 1 with DIR as it was
   // (no file changes unless the exit status is 0). A commit that then fails is exit 1 too, its
   // message after the summary: the exit status is what says whether DIR was written.
-  write_stdout(text.str(), args.has_out ? "--out " + args.out_dir : std::string());
-  if (args.has_out) transaction.commit();
+  write_stdout(text, request.out_dir ? "--out " + *request.out_dir : std::string());
+  if (request.out_dir) transaction.commit();
+}
+
+template <class Real>
+int trace_as(const TraceRequest& request) {
+  // Everything about the inputs is checked before anything is written; what depends only on
+  // them, before the device is opened.
+  Inputs<Real> in = read_inputs<Real>(request);
+  const std::size_t n = in.count();
+  const scene::Scene s = request.media ? built_scene(request, in.w) : file_scene(request);
+  // The tracer takes this analysis instead of running it again.
+  effects::Explained analysis = effects::analyse(s);
+  fit_to_scene(in, request, s, analysis);
+  // The output directory is locked and its fresh temporary made before the device is opened: a
+  // second writer of DIR, or a DIR that cannot be replaced, fails before any work.
+  io::OutputTransaction transaction;
+  fs::path staging;
+  if (request.out_dir)
+    staging = transaction.add_directory("--out", *request.out_dir, own_file_names(),
+                                        input_files(request));
+  if (request.scene_flags && !request.quiet) print_effects(s, analysis);
+  if (in.w.given && !analysis.effects.needs_wavelength())
+    std::cerr << "refract: warning: --wavelength is not needed: " << analysis.reason("dispersion")
+              << '\n';
+  if (request.scene_file) check_float_indices(request, s);
+
+  check_opencl_can_start();
+  Engine engine;
+  explain_aborts();  // again: LLVM's own SIGABRT handler went over it as PoCL started
+  if (!request.quiet) std::cerr << "refract: device: " << engine.device().describe() << '\n';
+  TraceOptions options;
+  options.method = request.method;
+  options.form = request.form;
+  options.precision = request.precision;
+  SceneTracer tracer(engine, s, std::move(analysis), options);
+  // The kernel is built (or taken from PoCL's cache) before the outputs are allocated, so that
+  // the compiler has the memory they will take (it aborts the process from inside LLVM where it
+  // runs out), and before the clock starts, so that the throughput is the trace's; this also
+  // refuses a tier the device lacks when n = 0.
+  Timing time;
+  warn_if_opencl_may_run_out(kPoclBuildBytes, "more to build a kernel its cache does not hold");
+  {
+    Progress progress(request, n);
+    progress.say("building the kernel...");
+    const auto build_start = std::chrono::steady_clock::now();
+    tracer.warm_up();
+    time.build_seconds = seconds_since(build_start);
+  }
+  // Under a memory limit, what is still to allocate is checked against what the limit leaves
+  // now that the device is open and the kernel built, before allocating it.
+  const std::uint64_t outputs_per_ray =
+      host_bytes_per_ray<Real>(tracer.outputs(), in.layout, request.precision,
+                               request.stokes_file.has_value(), !in.w.nm.empty());
+  require_host_memory(outputs_per_ray, n, "the outputs of " + std::to_string(n) + " rays");
+  Results<Real> r(tracer.outputs(), n);
+  DeviceBatch<Real> device(in, tracer, r, request.precision);
+
+  // A batch small enough is traced a second time: the warm call is what a program calling the
+  // library in a loop gets.
+  {
+    Progress progress(request, n);
+    progress.say("tracing " + std::to_string(n) + " rays...");
+    const auto start = std::chrono::steady_clock::now();
+    tracer.trace(device.batch);
+    time.first_seconds = seconds_since(start);
+    if (n > 0 && n <= steady_state_limit) {
+      progress.say("tracing " + std::to_string(n) + " rays again (warm second call)...");
+      const auto again = std::chrono::steady_clock::now();
+      tracer.trace(device.batch);
+      time.warm_seconds = seconds_since(again);
+    }
+  }
+  device.decode_results(r);
+  reject_non_finite(r, request);
+  const Sanity sanity = sanity_figures(in.rays, r, tracer.fixed_indices());
+
+  // The storage's rounding, or the layout's encoding where that is coarser.
+  const double unit_roundoff =
+      std::max<double>(std::numeric_limits<Real>::epsilon() / 2, info(in.layout).output_quantum);
+  nlohmann::json summary = summary_json(request, engine.device(), tracer, n, time, sanity,
+                                        unit_roundoff, in.source, in.layout, in.w);
+  summary["interfaces_generated"] = in.interfaces_generated;
+  // Everything is produced before anything is made visible: the summary for stdout (whose JSON
+  // cannot fail to encode: its strings were checked at the door), the files and DIR's own
+  // summary.json (invalid UTF-8 in a path written as U+FFFD there).
+  std::ostringstream text;
+  if (request.json)
+    text << summary.dump() << '\n';
+  else
+    print_summary(text, summary, sanity, tracer, unit_roundoff,
+                  inputs_line(request, in.source, in.layout, in.w, s.wavelength_nm));
+  write_and_commit(request, transaction, staging, in, r, device.wavelength, summary, text.str());
   return exit_success;
 }
 
 }  // namespace
 
-int run_trace_pipeline(const TraceArgs& args, const Setup& setup) {
-  return stores_double(setup.precision) ? trace_as<double>(args, setup)
-                                        : trace_as<float>(args, setup);
+int run_trace_pipeline(const TraceRequest& request) {
+  return stores_double(request.precision) ? trace_as<double>(request) : trace_as<float>(request);
 }
 
 }  // namespace refract::cli::tracing
