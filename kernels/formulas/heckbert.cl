@@ -51,9 +51,10 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_heckbert_textbook)(refract_vec3
       i, n, REFRACT_FN(refract_heckbert_textbook_index_terms)(eta_i, eta_t), t);
 }
 
-// Stable form. I and N of any non-zero finite length (docs/numerics.md, "Heckbert", "Large
-// ratios"); the geometry (N_hat, c1, the tangential part of I_hat and sin^2 theta1, accurate
-// relative to themselves where eta > 1) from refract_incidence_turned (vec3.cl).
+// Stable form. I and N of any non-zero finite length (docs/numerics.md, "Heckbert", "The
+// geometry of incidence"); the geometry (N_hat, c1, the tangential part of I_hat and
+// sin^2 theta1, accurate relative to themselves where eta > 1) from refract_incidence_turned
+// (vec3.cl).
 //  - cos^2(theta_t) from the better of two forms, per ray: for a ray leaving a denser medium
 //    (eta > 1), 1 - eta^2 sin^2(theta1) where theta1 < 45 degrees (c1^2 > 1/2; either form is
 //    accurate near 45 degrees, and the test needs no sin^2): there c1's absolute error, amplified

@@ -239,9 +239,9 @@ REFRACT_INLINE refract_mask_v REFRACT_FN(refract_dot3_positive)(refract_vec3_v a
 // For a ray leaving a denser medium the tangential part comes from an accurate cross product of
 // the inputs as given, not from the cancelling I_hat + c1 N_hat: near normal incidence
 // sin(theta1) keeps its relative accuracy, which c1 (absolute error ~u) cannot give, and which a
-// large index ratio (eta^2 sin^2 theta1) amplifies (docs/numerics.md, "Large ratios"); into a
-// medium at least as dense nothing amplifies it, and the cancelling form is enough
-// (refract_incidence_turned).
+// large index ratio (eta^2 sin^2 theta1) amplifies (docs/numerics.md, "The geometry of
+// incidence"); into a medium at least as dense nothing amplifies it, and the cancelling form is
+// enough (refract_incidence_turned).
 //   denser      the lanes whose ray enters a medium at least as dense (eta_i <= eta_t), which
 //               took the cancelling tangential part, and which no formula can totally reflect
 typedef struct {
