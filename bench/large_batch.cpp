@@ -146,9 +146,7 @@ void measure_large_batch(refract::Engine& engine, const Options& options, const 
     r["chunking"] = chunk != 0 ? "forced" : "library";
     r["rays_per_launch"] = per_launch;
     r["launches"] = launches;
-    r["end_to_end_s"] = t.median;
-    r["end_to_end_min_s"] = t.min;
-    r["end_to_end_max_s"] = t.max;
+    put_summary(r, "end_to_end", t);
     r["samples"] = t.samples;
     r["mrays_per_s"] = mrays;
     r["gbytes_per_s"] = gbs;

@@ -173,9 +173,7 @@ void measure_launch_cost(refract::Engine& engine, const Options& options, Report
     rec["mode"] = p.mode;
     rec["calls_per_sample"] = p.calls;
     rec["n_rays"] = p.name == "empty_kernel" ? 0 : 1;
-    rec["per_call_s"] = sm.median;
-    rec["per_call_min_s"] = sm.min;
-    rec["per_call_max_s"] = sm.max;
+    put_summary(rec, "per_call", sm);
     rec["samples"] = sm.samples;
     rec["ratio_vs_bare_same_kernel"] = bare ? Record(sm.median / bare_s) : Record();
     rec["ratio_vs_empty_kernel"] = sm.median / empty_s;

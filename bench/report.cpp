@@ -66,4 +66,11 @@ Record throughput_record_skeleton(const std::string& kind) {
   return r;
 }
 
+void put_summary(Record& record, std::string_view prefix, const Summary& s) {
+  const std::string p(prefix);
+  record[p + "_s"] = s.median;
+  record[p + "_min_s"] = s.min;
+  record[p + "_max_s"] = s.max;
+}
+
 }  // namespace refract_bench

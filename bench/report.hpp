@@ -6,7 +6,10 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
+
+#include "stats.hpp"
 
 namespace refract_bench {
 
@@ -36,5 +39,9 @@ class Report {
 /// n_rays, kernel_s, end_to_end_s, mrays_per_s, gbytes_per_s, roofline_fraction,
 /// max_angle_error.
 Record throughput_record_skeleton(const std::string& kind);
+
+/// A timing's median, fastest and slowest sample in seconds, as PREFIX_s, PREFIX_min_s and
+/// PREFIX_max_s ("end_to_end_s", ...): every record names its timings this way.
+void put_summary(Record& record, std::string_view prefix, const Summary& s);
 
 }  // namespace refract_bench

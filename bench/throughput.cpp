@@ -558,14 +558,6 @@ void SizeRun::run_phase(const std::vector<GroupKey>& keys) {
   record(competitors);
 }
 
-Record summary_fields(Record r, const char* prefix, const Summary& s) {
-  std::string p(prefix);
-  r[p + "_s"] = s.median;
-  r[p + "_min_s"] = s.min;
-  r[p + "_max_s"] = s.max;
-  return r;
-}
-
 void SizeRun::record(const std::vector<Competitor>& competitors) {
   const std::size_t llc = last_level_cache_bytes();
   // The roofline of this phase first: every fraction below refers to it.
@@ -654,7 +646,7 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
                                                                          : "auto";
       check_fields(r, "", c);
       if (!c.samples.empty()) {
-        r = summary_fields(r, "kernel", summarize(c.samples));
+        put_summary(r, "kernel", summarize(c.samples));
         rate_fields(r, "", r["kernel_s"].get<double>(), bpr);
       }
       // The end-to-end competitor of the same variant follows it in the list.
@@ -664,7 +656,7 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
         r["end_to_end_via"] = "Engine::trace";
         check_fields(r, "end_to_end_", e);
         if (!e.samples.empty()) {
-          r = summary_fields(r, "end_to_end", summarize(e.samples));
+          put_summary(r, "end_to_end", summarize(e.samples));
           rate_fields(r, "end_to_end_", r["end_to_end_s"].get<double>(), bpr);
           if (r["kernel_s"].is_number())
             r["end_to_end_over_kernel"] =
@@ -688,7 +680,7 @@ void SizeRun::record(const std::vector<Competitor>& competitors) {
       check_fields(r, "", c);
       if (!c.samples.empty()) {
         // A peer works on host arrays: its time is end-to-end by nature.
-        r = summary_fields(r, "end_to_end", summarize(c.samples));
+        put_summary(r, "end_to_end", summarize(c.samples));
         rate_fields(r, "", r["end_to_end_s"].get<double>(), bpr);
       }
       size_records_.push_back(r);
