@@ -3,16 +3,24 @@
 rays, per machine, and the table.
 
   build/venv/bin/python3 scripts/dask_scaling.py run [--log2-rays 24] [--log2-chunk 22]
-      [--rounds 3] [--repeats 3] [--workers 1,2] [--compare-commit REV] [--out DIR]
-      For each round and each worker count W (alternating): a LocalCluster of W worker processes
-      (one thread each; each worker's PoCL uses cores/W threads, POCL_MAX_PTHREAD_COUNT, so that
-      W workers share the machine as W machines would not), rays made on the workers and
+      [--rounds 3] [--repeats 3] [--workers 1,2] [--task-threads 1,2] [--compare-commit REV]
+      [--out DIR]
+      For each round, each worker count W and each count of task threads per worker T
+      (alternating): a LocalCluster of W worker processes of T task threads each (each worker's
+      PoCL uses cores/W threads, POCL_MAX_PTHREAD_COUNT, so that W workers share the machine as
+      W machines would not; with T = 2 a worker's second thread runs the next block's trace, and
+      the per-output tasks and Dask's bookkeeping of the last, while its first waits on the
+      device), rays made on the workers and
       persisted (unit I and N, I.N < 0, float32, chunks of 2^22 rays), then, each --repeats
       times, with the median kept:
         direct    refract.trace of all the rays in one call, in a worker process (the same
                   threads as each worker has), the inputs already there: the median of calls
                   2-5 (the first, which also allocates and touches the engine's buffers for the
                   size, is kept as "direct, first call");
+        direct, all at once
+                  with W > 1: every worker traces its own 1/W of the rays in one call, all at
+                  the same time (as a persist's W workers run): the slowest worker's median of
+                  calls 2-5, the machine's rate per worker process when W share its memory;
         persist   refract.dask.trace(I, N, 1.0, 1.5) with its outputs (T, R, status) persisted
                   on the workers: the trace as a pipeline stage, nothing gathered;
         reduce    the same, reduced to the count of TIR rays and the sum of T (what travels to
@@ -108,7 +116,7 @@ def median(v):
     return statistics.median(v)
 
 
-def one_cluster(workers, args, compare_path):
+def one_cluster(workers, task_threads, args, compare_path):
     import dask
     import dask.array as da
     import distributed
@@ -121,7 +129,7 @@ def one_cluster(workers, args, compare_path):
     if "POCL_CACHE_DIR" in os.environ:
         env["POCL_CACHE_DIR"] = os.environ["POCL_CACHE_DIR"]
     samples = {}
-    with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+    with distributed.LocalCluster(n_workers=workers, threads_per_worker=task_threads, processes=True,
                                   dashboard_address=None, env=env,
                                   memory_limit=None) as cluster, \
             distributed.Client(cluster) as client:
@@ -178,11 +186,21 @@ def one_cluster(workers, args, compare_path):
         target = list(client.scheduler_info()["workers"])[0]
         futures = client.compute(parts, workers=[target])
         distributed.wait(futures)
+        # Each worker's share of the chunks on it, for the direct calls all at once.
+        names = list(client.scheduler_info()["workers"])
+        shares = [client.compute(parts[w::workers], workers=[name])
+                  for w, name in enumerate(names)]
+        distributed.wait([f for share in shares for f in share])
         for _ in range(args.repeats):
             first, second = client.submit(direct_trace, *futures, workers=[target],
                                           pure=False).result()
             samples.setdefault("direct, first call", []).append(first)
             samples.setdefault("direct", []).append(second)
+            if workers > 1:
+                calls = [client.submit(direct_trace, *share, workers=[name], pure=False)
+                         for share, name in zip(shares, names)]
+                slowest = max(call.result()[1] for call in calls)
+                samples.setdefault("direct, all at once", []).append(slowest)
             timed("persist", lambda: persist(refract.dask))
             if compare:
                 timed(f"persist ({args.compare_commit})", lambda: persist(compare))
@@ -199,18 +217,35 @@ def one_cluster(workers, args, compare_path):
                 persist(refract.dask)
                 wall = time.perf_counter() - start
             trace_s, other_s, others = 0.0, 0.0, 0
+            traces = {}  # worker -> [(start, stop)] of its trace tasks (the task stream's clock)
             for task in stream.data:
                 key = task["key"][0] if isinstance(task["key"], tuple) else task["key"]
-                busy = sum(ss["stop"] - ss["start"] for ss in task["startstops"]
-                           if ss["action"] == "compute")
+                spans = [(ss["start"], ss["stop"]) for ss in task["startstops"]
+                         if ss["action"] == "compute"]
+                busy = sum(b - a for a, b in spans)
                 if str(key).startswith("refract-trace-"):
                     trace_s += busy
+                    traces.setdefault(task["worker"], []).extend(spans)
                 else:
                     other_s, others = other_s + busy, others + 1
+            # Where the rest of the wall time goes. The task stream's times are each worker's
+            # clock shifted by the scheduler's estimate of its offset, so only differences
+            # within one worker are compared: the time a worker spends between the end of one
+            # trace and the start of its next (the per-output tasks, the worker's bookkeeping,
+            # the scheduler's messages), summed over the workers and divided by their number;
+            # and the wall time outside the longest worker's first-to-last trace span (building
+            # and submitting the graph, the scheduler's round trip to the workers, the last
+            # block's per-output tasks, the reply to the client).
+            between = sum(max(0.0, b[0] - a[1]) for spans in traces.values()
+                          for a, b in zip(sorted(spans), sorted(spans)[1:])) / len(traces)
+            span = max(max(b for _, b in spans) - min(a for a, _ in spans)
+                       for spans in traces.values())
             breakdown.append({"wall": wall, "trace_tasks": trace_s, "other_tasks": other_s,
-                              "other_task_count": others})
-        del futures
-    return {"workers": workers, "threads_per_worker_device": threads, "rays": n,
+                              "other_task_count": others, "between_traces": between,
+                              "outside_traces": wall - span})
+        del futures, shares
+    return {"workers": workers, "task_threads": task_threads,
+            "threads_per_worker_device": threads, "rays": n,
             "chunk": chunk, "devices": devices, "breakdown": breakdown,
             "seconds": {k: median(v) for k, v in samples.items()}, "samples": samples}
 
@@ -231,10 +266,12 @@ def run(args):
     rounds = []
     for r in range(args.rounds):
         for w in args.workers:
-            print(f"dask_scaling: round {r + 1}, {w} worker(s)", file=sys.stderr, flush=True)
-            result = one_cluster(w, args, compare)
-            result["round"] = r + 1
-            rounds.append(result)
+            for t in args.task_threads:
+                print(f"dask_scaling: round {r + 1}, {w} worker(s) of {t} task thread(s)",
+                      file=sys.stderr, flush=True)
+                result = one_cluster(w, t, args, compare)
+                result["round"] = r + 1
+                rounds.append(result)
     record = {"date": date, "machine": m, "command": " ".join([sys.argv[0]] + sys.argv[1:]),
               "load_average": os.getloadavg(), "compare_commit": args.compare_commit,
               "rounds": rounds}
@@ -248,34 +285,45 @@ def table(folder):
     m = record["machine"]
     by_workers = {}
     for r in record["rounds"]:
-        by_workers.setdefault(r["workers"], []).append(r)
+        by_workers.setdefault((r["workers"], r.get("task_threads", 1)), []).append(r)
     first = record["rounds"][0]
     lines = [f"Measured {record['date']} on {m['cpu']} ({m['cores']} cores, {m['isa']}), "
-             f"device {', '.join(first['devices'])}: `{record['command']}` "
+             f"device {', '.join(d.split(' (')[0] for d in first['devices'])}: "
+             f"`{record['command']}` "
              f"(2^{first['rays'].bit_length() - 1} rays in chunks of "
              f"2^{first['chunk'].bit_length() - 1}; medians over rounds of per-round medians; "
              f"load average at the end {record['load_average'][0]:.1f}).", ""]
     kinds = ["persist"] + [k for k in first["seconds"] if k.startswith("persist (")]
     kinds += ["reduce", "gather"]
-    head = ("| worker processes | PoCL threads each | direct, Mrays/s per process (first call) | "
-            + " | ".join(f"{k}, Mrays/s (per process, of direct)" for k in kinds)
-            + " | a persist: trace tasks' compute / wall (other tasks) | an empty task per "
-            "chunk, ms |")
-    lines += [head, "|" + "---:|" * (5 + len(kinds))]
-    for w, rs in sorted(by_workers.items()):
+    head = ("| workers | task threads | PoCL threads | direct alone, Mrays/s per process (first "
+            "call) | direct, all at once, per process | "
+            + " | ".join(f"{k} (per process; of alone / at once)" for k in kinds)
+            + " | trace tasks' compute / wall (other tasks) | ms between traces / outside them "
+            "| empty task, ms per chunk |")
+    lines += [head, "|" + "---:|" * (8 + len(kinds))]
+    for (w, t), rs in sorted(by_workers.items()):
         n = rs[0]["rays"]
         direct = median([r["seconds"]["direct"] for r in rs])
         first_call = median([r["seconds"]["direct, first call"] for r in rs])
-        cells = [str(w), str(rs[0]["threads_per_worker_device"]),
-                 f"{n / direct / 1e6:.0f} ({n / first_call / 1e6:.0f})"]
+        # With one worker, "all at once" is the direct call alone; each worker traces n / w.
+        at_once = (median([r["seconds"]["direct, all at once"] for r in rs]) if w > 1
+                   else direct)
+        at_once_rate = n / w / at_once
+        cells = [str(w), str(t), str(rs[0]["threads_per_worker_device"]),
+                 f"{n / direct / 1e6:.0f} ({n / first_call / 1e6:.0f})",
+                 f"{at_once_rate / 1e6:.0f}"]
         for k in kinds:
             s = median([r["seconds"][k] for r in rs])
             per = n / s / w
-            cells.append(f"{n / s / 1e6:.0f} ({per / 1e6:.0f}, {per / (n / direct):.2f}x)")
+            cells.append(f"{n / s / 1e6:.0f} ({per / 1e6:.0f}; {per / (n / direct):.2f}x / "
+                         f"{per / at_once_rate:.2f}x)")
         b = [x for r in rs for x in r["breakdown"]]
         share = median([x["trace_tasks"] / x["wall"] for x in b])
         cells.append(f"{share:.2f} ({b[0]['other_task_count']} tasks, "
                      f"{1e3 * median([x['other_tasks'] for x in b]):.1f} ms)")
+        cells.append(" / ".join(f"{1e3 * median([x[k] for x in b]):.0f}" for k in
+                                ("between_traces", "outside_traces"))
+                     if "outside_traces" in b[0] else "-")
         empty = median([r["seconds"]["empty"] for r in rs])
         cells.append(f"{1e3 * empty / (n // rs[0]['chunk']):.1f}")
         lines.append("| " + " | ".join(cells) + " |")
@@ -291,7 +339,10 @@ def main():
     r.add_argument("--log2-chunk", type=int, default=22)
     r.add_argument("--rounds", type=int, default=3)
     r.add_argument("--repeats", type=int, default=3)
-    r.add_argument("--workers", type=lambda s: [int(x) for x in s.split(",")], default=[1, 2])
+    counts = lambda s: [int(x) for x in s.split(",")]  # noqa: E731
+    r.add_argument("--workers", type=counts, default=[1, 2])
+    r.add_argument("--task-threads", type=counts, default=[1, 2],
+                   help="task threads per worker process (Dask's threads_per_worker)")
     r.add_argument("--compare-commit", metavar="REV",
                    help="run refract.dask as it was at this commit beside the installed one")
     r.add_argument("--out")
