@@ -62,39 +62,26 @@ std::pair<bool, std::string> tir_possible(const mat::Material& from, const mat::
                     w.text() + "): a computed eta may exceed 1"};
 }
 
-}  // namespace
-
-const std::string& Explained::reason(std::string_view effect) const {
-  for (const auto& [name, why] : reasons)
-    if (name == effect) return why;
-  throw Error("no reason recorded for effect '" + std::string(effect) + "'");
-}
-
-double fixed_wavelength_nm(const Scene& s) {
-  return s.wavelength_nm ? s.wavelength_nm->first : mat::d_line_nm;
-}
-
-Explained analyse(const Scene& s) {
-  Explained x;
-  Effects& e = x.effects;
-  auto say = [&](std::string effect, std::string why) {
-    x.reasons.emplace_back(std::move(effect), std::move(why));
-  };
-
-  // ---- Dispersion: do the rays see different indices? ----
+/// The materials the interfaces use (outside and inside), by name.
+std::set<std::string> used_materials(const Scene& s) {
   std::set<std::string> used;
   for (const auto& f : s.interfaces) used.insert(f.outside), used.insert(f.inside);
+  return used;
+}
+
+std::string names(const std::vector<std::string>& v) {
+  std::string t;
+  for (const auto& n : v) t += (t.empty() ? "" : ", ") + n;
+  return t;
+}
+
+/// Dispersion: do the rays see different indices? Sets e.dispersion; returns the reason.
+std::string analyse_dispersion(const Scene& s, const std::set<std::string>& used, Effects& e) {
   std::vector<std::string> dispersive;
-  // A conductor's n + ik are the conductor effect's (below), not a dispersion of the indices.
+  // A conductor's n + ik are the conductor effect's, not a dispersion of the indices.
   for (const auto& name : used)
     if (!s.material(name).is_constant() && !s.material(name).is_conductor())
       dispersive.push_back(name);
-  auto names = [](const std::vector<std::string>& v) {
-    std::string t;
-    for (const auto& n : v) t += (t.empty() ? "" : ", ") + n;
-    return t;
-  };
-
   std::string dispersion_why;
   if (!s.wavelength_nm) {
     dispersion_why =
@@ -126,11 +113,12 @@ Explained analyse(const Scene& s) {
     dispersion_why +=
         "; the scene's dispersion: " + std::string(to_string(*s.dispersion)) + " is not needed";
 
-  const Wavelengths w = e.dispersion == Dispersion::none
-                            ? Wavelengths{fixed_wavelength_nm(s), fixed_wavelength_nm(s)}
-                            : Wavelengths{s.wavelength_nm->first, s.wavelength_nm->second};
+  return dispersion_why;
+}
 
-  // ---- TIR: can any allowed ray go from a denser into a rarer medium? ----
+/// TIR: can any allowed ray go from a denser into a rarer medium? Sets e.tir_handling; returns
+/// the reason.
+std::string analyse_tir(const Scene& s, const Wavelengths& w, Effects& e) {
   std::string tir_why;
   for (const auto& f : s.interfaces) {
     const mat::Material& out = s.material(f.outside);
@@ -158,10 +146,14 @@ Explained analyse(const Scene& s) {
                                                                             : "leaving only") +
                             "): ") +
       tir_why;
-  e.tir_policy = s.tir;
+  return tir_why;
+}
 
-  // ---- Conductors: interfaces with a metal inside ----
-  std::string conductor_why, effect_wavelength_why;
+/// Conductors: interfaces with a metal inside. Sets e.conductor (and e.effect_wavelength where
+/// n, k vary over the rays' wavelengths, saying why in effect_wavelength_why); returns the reason.
+std::string analyse_conductors(const Scene& s, const Wavelengths& w, Effects& e,
+                               std::string& effect_wavelength_why) {
+  std::string conductor_why;
   for (const auto& f : s.interfaces) {
     const mat::Material& in = s.material(f.inside);
     if (!in.is_conductor()) continue;
@@ -184,14 +176,18 @@ Explained analyse(const Scene& s) {
       conductor_why += " (source: " + in.source + ")";
     }
   }
-  conductor_why =
-      e.conductor
-          ? "rays entering a conductor are reflected only (status 1, T as the tir policy says, "
-            "exact complex-index Fresnel), rays from inside one are invalid (status 2): " +
-                conductor_why
-          : "every interface is between dielectrics";
+  return e.conductor
+             ? "rays entering a conductor are reflected only (status 1, T as the tir policy says, "
+               "exact complex-index Fresnel), rays from inside one are invalid (status 2): " +
+                   conductor_why
+             : "every interface is between dielectrics";
+}
 
-  // ---- Absorption: Beer-Lambert where the transmittance is asked for ----
+/// Absorption: Beer-Lambert where the transmittance is asked for. Sets e.absorption (and
+/// e.effect_wavelength, as analyse_conductors); returns the reason.
+std::string analyse_absorption(const Scene& s, const std::set<std::string>& used,
+                               const Wavelengths& w, Effects& e,
+                               std::string& effect_wavelength_why) {
   std::string absorbing;
   for (const auto& name : used) {
     const mat::Material& m = s.material(name);
@@ -219,7 +215,12 @@ Explained analyse(const Scene& s) {
                                    "'s alpha = 4 pi kappa/lambda varies over the rays' wavelengths";
         }
   }
-  // ---- Thin films: coatings change the reflectances and transmittances, not the directions ----
+  return absorption_why;
+}
+
+/// Thin films: coatings change the reflectances and transmittances, not the directions. Sets
+/// e.film, e.film_absorbing (and e.effect_wavelength, as analyse_conductors); returns the reason.
+std::string analyse_film(const Scene& s, Effects& e, std::string& effect_wavelength_why) {
   std::string film_why, coated, absorbing_film;
   for (const auto& f : s.interfaces) {
     if (f.coating.empty()) continue;
@@ -274,10 +275,13 @@ Explained analyse(const Scene& s) {
                              std::string("the coatings' phases vary with the wavelength");
   }
 
-  if (effect_wavelength_why.empty())
-    effect_wavelength_why = "no effect of an interface varies with the rays' wavelength";
+  return film_why;
+}
 
-  // ---- Outputs ----
+/// The outputs: those listed, and the status where tir: flag reports TIR or a conductor's
+/// reflection. Sets e.outputs; says each output's reason.
+template <class Say>
+void analyse_outputs(const Scene& s, Effects& e, Say say) {
   for (const auto& row : output_table) e.outputs.set(row.id, s.wants(row.name));
   e.outputs.status =
       e.outputs.status || ((e.tir_handling || e.conductor) && s.tir == TirPolicy::flag);
@@ -293,8 +297,10 @@ Explained analyse(const Scene& s) {
                             : "; tir: flag never applies (no TIR)";
     say(std::string(row.name), why);
   }
+}
 
-  say("tir_handling", tir_why);
+/// What the scene's tir: policy does, given whether TIR can happen.
+std::string tir_policy_why(const Scene& s, const Effects& e) {
   std::string policy_why = "tir: " + std::string(to_string(s.tir));
   if (!e.tir_handling)
     policy_why += " never applies: no ray can be totally reflected";
@@ -304,9 +310,11 @@ Explained analyse(const Scene& s) {
     policy_why += ": T = (0,0,0) and status 1 for a totally reflected ray";
   else
     policy_why += ": a totally reflected ray gets T = R, its reflected direction";
-  say("tir_policy", policy_why);
+  return policy_why;
+}
 
-  // ---- Fresnel: only where a reflectance is an output ----
+/// Fresnel: only where a reflectance is an output. Sets e.fresnel; returns the reason.
+std::string analyse_fresnel(const Scene& s, Effects& e) {
   // transmittance_s/_p of a bare interface are 1 - R_s/_p: the exact equations too.
   const bool polarised = e.outputs.reflectance_s || e.outputs.reflectance_p ||
                          e.outputs.transmittance_s || e.outputs.transmittance_p;
@@ -330,10 +338,68 @@ Explained analyse(const Scene& s) {
     fresnel_why += "; conductors always get the exact complex-index equations";
   if (e.fresnel != FresnelModel::none && e.tir_handling)
     fresnel_why += "; totally reflected rays get reflectance 1";
-  say("fresnel", fresnel_why);
+  return fresnel_why;
+}
 
+/// Polarisation: where a stokes_* output is asked for (e.polarisation, set from the outputs);
+/// returns the reason, with the amplitudes each interface gives its rays.
+std::string polarisation_why(const Scene& s, const Effects& e) {
+  // Which amplitudes each interface gives its rays' Mueller matrices.
+  std::string amplitudes;
+  for (const auto& f : s.interfaces)
+    amplitudes += (amplitudes.empty() ? "; " : ", ") + std::string("interface '") + f.name + "': " +
+                  (s.material(f.inside).is_conductor() ? "a conductor's"
+                   : f.coating.empty()                 ? "a bare dielectric's"
+                                                       : "its coating's");
+  return e.polarisation
+             ? "a stokes_* output is asked for: each ray's Stokes vector (stokes_s0..s3) is "
+               "rotated "
+               "into the s/p frame, multiplied by the Mueller matrices of the exact complex "
+               "amplitudes (a dielectric's Fresnel ones with their phases under TIR, a "
+               "conductor's for n + ik, a coating's from its characteristic matrix) and rotated "
+               "into R's and T's own frames" +
+                   amplitudes
+             : "no stokes_reflected_*/stokes_transmitted_* in outputs";
+}
+
+}  // namespace
+
+const std::string& Explained::reason(std::string_view effect) const {
+  for (const auto& [name, why] : reasons)
+    if (name == effect) return why;
+  throw Error("no reason recorded for effect '" + std::string(effect) + "'");
+}
+
+double fixed_wavelength_nm(const Scene& s) {
+  return s.wavelength_nm ? s.wavelength_nm->first : mat::d_line_nm;
+}
+
+Explained analyse(const Scene& s) {
+  Explained x;
+  Effects& e = x.effects;
+  auto say = [&](std::string effect, std::string why) {
+    x.reasons.emplace_back(std::move(effect), std::move(why));
+  };
+  const std::set<std::string> used = used_materials(s);
+  const std::string dispersion_why = analyse_dispersion(s, used, e);
+  // The wavelengths the indices are evaluated over: the rays' range where they disperse.
+  const Wavelengths w = e.dispersion == Dispersion::none
+                            ? Wavelengths{fixed_wavelength_nm(s), fixed_wavelength_nm(s)}
+                            : Wavelengths{s.wavelength_nm->first, s.wavelength_nm->second};
+  const std::string tir_why = analyse_tir(s, w, e);
+  e.tir_policy = s.tir;
+  std::string effect_wavelength_why;
+  const std::string conductor_why = analyse_conductors(s, w, e, effect_wavelength_why);
+  const std::string absorption_why = analyse_absorption(s, used, w, e, effect_wavelength_why);
+  const std::string film_why = analyse_film(s, e, effect_wavelength_why);
+  if (effect_wavelength_why.empty())
+    effect_wavelength_why = "no effect of an interface varies with the rays' wavelength";
+  // The order of the reasons is what `refract scene explain` prints.
+  analyse_outputs(s, e, say);
+  say("tir_handling", tir_why);
+  say("tir_policy", tir_policy_why(s, e));
+  say("fresnel", analyse_fresnel(s, e));
   say("dispersion", dispersion_why);
-
   e.per_ray_interfaces = s.interfaces.size() > 1;
   say("per_ray_interfaces", e.per_ray_interfaces
                                 ? std::to_string(s.interfaces.size()) +
@@ -344,22 +410,7 @@ Explained analyse(const Scene& s) {
   say("film", film_why);
   say("effect_wavelength", effect_wavelength_why);
   e.polarisation = e.outputs.any_stokes();
-  // Which amplitudes each interface gives its rays' Mueller matrices.
-  std::string amplitudes;
-  for (const auto& f : s.interfaces)
-    amplitudes += (amplitudes.empty() ? "; " : ", ") + std::string("interface '") + f.name + "': " +
-                  (s.material(f.inside).is_conductor() ? "a conductor's"
-                   : f.coating.empty()                 ? "a bare dielectric's"
-                                                       : "its coating's");
-  say("polarisation",
-      e.polarisation
-          ? "a stokes_* output is asked for: each ray's Stokes vector (stokes_s0..s3) is rotated "
-            "into the s/p frame, multiplied by the Mueller matrices of the exact complex "
-            "amplitudes (a dielectric's Fresnel ones with their phases under TIR, a "
-            "conductor's for n + ik, a coating's from its characteristic matrix) and rotated "
-            "into R's and T's own frames" +
-                amplitudes
-          : "no stokes_reflected_*/stokes_transmitted_* in outputs");
+  say("polarisation", polarisation_why(s, e));
   return x;
 }
 
