@@ -104,7 +104,8 @@ REFRACT_INLINE refract_ray_effects ray_effects(ulong k, __global const int* inte
 //   R = |r|^2,  T = 4 eta_0 eta_t / |denominator|^2  (R + T = 1: det M = AD + BC = 1).
 // A ray leaving (from the inside) meets the layers in the reverse order. An evanescent layer's
 // exponent is capped at 20 (e^-40 ~ 4e-18 of the power tunnels through): beyond it float and
-// double would overflow in cosh and sinh; the cap changes T by less than that.
+// double would overflow in cosh and sinh; the cap changes T by less than that. The product of
+// several such layers is kept in range by powers of two (film_rescale).
 #define REFRACT_FILM_LAYER_VALUES (5 + REFRACT_FORMULA_VALUES)
 #define REFRACT_FILM_KAPPA (1 + REFRACT_FORMULA_VALUES)
 #define REFRACT_TWO_PI REFRACT_R(6.283185307179586)
@@ -127,6 +128,23 @@ REFRACT_INLINE refract_film_matrix film_multiply(refract_film_matrix m, refract_
   p.c = m.c * l.a + m.d * l.c;
   p.d = m.d * l.d - m.c * l.b;
   return p;
+}
+
+// m scaled by 2^-e where an entry passes 1e4 (e added to *exponent), to entries of about 1: the
+// product of evanescent layers grows as e^(sum of their exponents), past what float's squares
+// hold from three capped layers on (cosh(20)^3 ~ 1e25). Exact (a power of two); r, a ratio of
+// the entries, does not see it; T and t_s* t_p are scaled back at the end.
+REFRACT_INLINE refract_film_matrix film_rescale(refract_film_matrix m, int* exponent) {
+  refract_real size = fmax(fmax(fabs(m.a), fabs(m.b)), fmax(fabs(m.c), fabs(m.d)));
+  if (size > REFRACT_R(1e4)) {
+    int e = ilogb(size);
+    m.a = ldexp(m.a, -e);
+    m.b = ldexp(m.b, -e);
+    m.c = ldexp(m.c, -e);
+    m.d = ldexp(m.d, -e);
+    *exponent += e;
+  }
+  return m;
 }
 
 REFRACT_INLINE void film_r_t(refract_film_matrix m, refract_real eta0, refract_real etat, refract_real* r,
@@ -407,6 +425,7 @@ REFRACT_INLINE refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refra
     if (!(gt2 > REFRACT_R(0))) return f;
   }
   refract_film_matrix ms = {REFRACT_R(1), REFRACT_R(0), REFRACT_R(0), REFRACT_R(1)}, mp = ms;
+  int es = 0, ep = 0;  // the matrices are ms 2^es and mp 2^ep (film_rescale)
   for (uint k = 0; k < fx.film_layers; ++k) {
     uint j = leaving ? fx.film_layers - 1 - k : k;
     __global const refract_real* layer = table + fx.film_at + REFRACT_FILM_LAYER_VALUES * j;
@@ -428,8 +447,8 @@ REFRACT_INLINE refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refra
     refract_real sign = q > REFRACT_R(0) ? REFRACT_R(1) : REFRACT_R(-1);
     refract_film_matrix ls = {co, REFRACT_DIV(si, hs), sign * hs * si, co};
     refract_film_matrix lp = {co, REFRACT_DIV(si, hp), sign * hp * si, co};
-    ms = film_multiply(ms, ls);
-    mp = film_multiply(mp, lp);
+    ms = film_rescale(film_multiply(ms, ls), &es);
+    mp = film_rescale(film_multiply(mp, lp), &ep);
   }
   refract_real eta0p = REFRACT_DIV(n0, cos_i);
   if (!(gt2 > REFRACT_R(0))) {
@@ -449,14 +468,19 @@ REFRACT_INLINE refract_film ray_film(refract_vec3_x1 i, refract_vec3_x1 n, refra
   refract_real gt = REFRACT_SQRT(gt2);
   film_r_t(ms, g0, gt, &f.rs, &f.ts);
   film_r_t(mp, REFRACT_DIV(n0, cos_i), REFRACT_DIV(nt * nt, gt), &f.rp, &f.tp);
+  // T = 4 eta0 etat / |denominator|^2 of the scaled matrices: scaled back (underflowing to 0
+  // where the stack lets nothing through).
+  f.ts = ldexp(f.ts, -2 * es);
+  f.tp = ldexp(f.tp, -2 * ep);
   if (REFRACT_POLARISATION) {
     refract_real ds_re, ds_im, dp_re, dp_im;
     film_amplitude(ms, g0, gt, &f.rs_re, &f.rs_im, &ds_re, &ds_im);
     film_amplitude(mp, eta0p, REFRACT_DIV(nt * nt, gt), &f.rp_re, &f.rp_im, &dp_re, &dp_im);
     refract_real w = REFRACT_DIV(REFRACT_R(4) * n0 * nt, (ds_re * ds_re + ds_im * ds_im) *
                                                              (dp_re * dp_re + dp_im * dp_im));
-    f.tx_re = w * (ds_re * dp_re + ds_im * dp_im);
-    f.tx_im = w * (ds_im * dp_re - ds_re * dp_im);
+    // w ds dp of the scaled denominators: 2^(es + ep) too large.
+    f.tx_re = ldexp(w * (ds_re * dp_re + ds_im * dp_im), -(es + ep));
+    f.tx_im = ldexp(w * (ds_im * dp_re - ds_re * dp_im), -(es + ep));
     // Into the library's exp(i(k.r - wt)): the complex conjugates of r_s, r_p and t_s* t_p;
     // r_p into polarisation.cl's basis: negated.
     f.rs_im = -f.rs_im;

@@ -718,6 +718,53 @@ TEST(ThinFilm, LosslessFilmsConserveEnergyAtEveryAngle) {
   }
 }
 
+TEST(ThinFilm, ThickEvanescentStacksStayFinite) {
+  // Frustrated total internal reflection through three thick layers of a rarer medium (n 1.2
+  // between glasses of 1.5): at 60 deg the wave is evanescent in every layer (beta = 1.6875 >
+  // 1.44), each layer's exponent reaches the cap of 20, and the product of the three matrices
+  // (entries ~ cosh(20)^3 ~ 1e25) squared would overflow float. R = 1 and T = 0 to the
+  // precision; below 53.13 deg the layers propagate and R + T = 1.
+  for (Precision p : {Precision::float32, Precision::float64}) {
+    if (needs_fp64(p) && !engine().device().fp64) continue;
+    TraceOptions options;
+    options.precision = p;
+    SceneTracer tracer(engine(), coated(1.5, 1.5, {{1.2, 5000}, {1.2, 5000}, {1.2, 5000}}),
+                       options);
+    Fan f;
+    for (int d = 0; d <= 85; d += 5) f.add(d, d % 10 == 5);
+    double worst_r = 0, worst_sum = 0, largest_t = 0;
+    auto check = [&](const auto& t) {
+      for (std::size_t r = 0; r < f.size(); ++r) {
+        ASSERT_EQ(t.status[r], 0) << "ray " << r;
+        for (double v : {double(t.rs[r]), double(t.rp[r]), double(t.transmittance_s[r]),
+                         double(t.transmittance_p[r])})
+          ASSERT_TRUE(std::isfinite(v)) << to_string(p) << ", ray " << r;
+        if (5 * r > 53) {  // ray r at 5r deg: evanescent in the layers above 53.13 deg
+          worst_r =
+              std::max({worst_r, std::abs(double(t.rs[r]) - 1), std::abs(double(t.rp[r]) - 1)});
+          largest_t =
+              std::max({largest_t, double(t.transmittance_s[r]), double(t.transmittance_p[r])});
+        } else {
+          worst_sum = std::max({worst_sum, std::abs(double(t.rs[r] + t.transmittance_s[r]) - 1),
+                                std::abs(double(t.rp[r] + t.transmittance_p[r]) - 1)});
+        }
+      }
+    };
+    if (p == Precision::float64)
+      check(trace<double>(tracer, f));
+    else
+      check(trace<float>(tracer, f));
+    const bool dbl = p == Precision::float64;
+    // Measured: |R - 1| 2.4e-7 (float), 3.3e-16 (double); T at most 3.84e-37 (at 55 deg, the
+    // physics: e^-85), 0 in float from 60 deg on; |R + T - 1| 4.2e-7, 4.4e-16.
+    EXPECT_LE(worst_r, dbl ? 5e-16 : 3e-7) << to_string(p);
+    EXPECT_LE(largest_t, 4e-37) << to_string(p);
+    EXPECT_LE(worst_sum, dbl ? 6e-16 : 5e-7) << to_string(p);
+    RecordProperty(std::string("r_error_") + std::string(to_string(p)), scientific(worst_r));
+    RecordProperty(std::string("sum_error_") + std::string(to_string(p)), scientific(worst_sum));
+  }
+}
+
 TEST(ThinFilm, ZeroThicknessEqualsTheBareInterface) {
   if (!engine().device().fp64) GTEST_SKIP() << "no fp64";
   TraceOptions options;
