@@ -805,6 +805,40 @@ TEST(Polarisation, ConductorAtItsPrincipalAngleMakesLinearLightCircular) {
   }
 }
 
+TEST(Polarisation, ThickEvanescentCoatingStaysFiniteInFloat) {
+  // Frustrated total internal reflection through three thick layers of index 1.2, from both
+  // sides at 55-85 deg, where the wave is evanescent in every layer: the matrix product's
+  // entries reach ~1e25, whose squares overflow float unless the product is rescaled. Float's
+  // Stokes vectors equal double's to float's rounding (T's ~0).
+  if (!engine().device().fp64) GTEST_SKIP() << "no fp64";
+  const scene::Scene sc = coated_scene({{1.2, 5000}, {1.2, 5000}, {1.2, 5000}});
+  Rays rays;
+  const Vec3<double> n{0, 0, 1};
+  for (int d = 55; d <= 85; d += 5)
+    for (double side : {-1.0, 1.0})
+      for (const std::array<double, 4>& st :
+           {std::array<double, 4>{1, 0, 0, 0}, {1, 1, 0, 0}, {1, 0, 1, 0}, {1, 0, 0, -1}}) {
+        const double a = d * std::numbers::pi / 180;
+        rays.add({std::sin(a), 0, side * std::cos(a)}, n, st);
+      }
+  SceneTracer f = tracer_in(sc, Precision::float32), g = tracer_in(sc, Precision::float64);
+  const auto tf = trace<float>(f, rays);
+  const auto tg = trace<double>(g, rays);
+  double worst = 0;
+  for (int c = 0; c < 4; ++c)
+    for (std::size_t k = 0; k < rays.size(); ++k) {
+      for (const auto& [a, b] : {std::pair{tf.r(c)[k], tg.r(c)[k]}, {tf.t(c)[k], tg.t(c)[k]}}) {
+        ASSERT_TRUE(std::isfinite(a)) << "component " << c << ", ray " << k;
+        worst = std::max(worst, std::abs(double(a) - b));
+      }
+    }
+  // |r_s| = |r_p| = 1: R's S0 is the incident S0 (its S2, S3 turn by the s-p phase of TIR).
+  for (std::size_t k = 0; k < rays.size(); ++k)
+    EXPECT_NEAR(tg.r(0)[k], rays.stokes[0][k], 1e-15) << "ray " << k;
+  EXPECT_LE(worst, 3e-7);  // measured 2.4e-7
+  RecordProperty("max_error", scientific(worst));
+}
+
 TEST(Polarisation, ZeroThicknessFilmEqualsTheBareInterface) {
   const Sample s = sample(test_seed(1619));
   scene::Builder b("bare");
