@@ -290,8 +290,8 @@ struct FilmLayer {
   LD kappa = 0;  // the library's n + i kappa: kappa > 0 absorbs
 };
 /// Outside (index 1.5) | a 1.2 layer (80 nm) | a 2.1 layer (60 nm) | inside 1.7: from outside,
-/// past 46.8 degrees the 1.2 layer is evanescent and the light tunnels through it (frustrated
-/// TIR); from inside, past 61.9 degrees the outside is evanescent (TIR).
+/// past 53.1 degrees (arcsin 1.2/1.5) the 1.2 layer is evanescent and the light tunnels through it
+/// (frustrated TIR); from inside, past 61.9 degrees the outside is evanescent (TIR).
 constexpr double kFilmOut = 1.5, kFilmIn = 1.7;
 const std::vector<FilmLayer> kThick = {{1.2, 80}, {2.1, 60}};
 const std::vector<FilmLayer> kZero = {{1.2, 0}, {2.1, 0}};

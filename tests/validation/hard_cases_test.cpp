@@ -596,7 +596,7 @@ TEST(HardCases, GrazingRotatedReachesEveryLevelOnBothSides) {
   }
 }
 
-TEST(HardCases, GrazingRotatedHoldsTheIssuesRays) {
+TEST(HardCases, GrazingRotatedHoldsTheReportedRays) {
   for (const Storage s : kStorages) {
     const hc::Family& f = family(families(s), "grazing-rotated");
     bool whitted = false, float_ray = false;
