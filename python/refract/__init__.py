@@ -211,6 +211,25 @@ def material(name: str) -> Material:
     return _refract._material(name)
 
 
+def _names(value, what):
+    """A list of names from None (none: the defaults), one name, or a sequence of names."""
+    if value is None:
+        return []
+    if isinstance(value, str):
+        return [value]
+    value = list(value)
+    for v in value:
+        if not isinstance(v, str):
+            raise ArgumentError(f"{what}: {v!r} is not a name")
+    return value
+
+
+def _tuning_dict(native):
+    """{source, and the fields of the tuning's JSON} from the extension's (source, JSON)."""
+    source, text = native
+    return {"source": source, **json.loads(text)}
+
+
 class Engine:
     """An OpenCL context, an in-order queue on one device and the programs built for it (once per
     configuration, cached). Thread-safe: several Python threads may trace through one Engine at
@@ -286,6 +305,36 @@ class Engine:
 
     def build_stats(self) -> dict[str, float]:
         return self._e.build_stats()
+
+    @property
+    def tuning(self) -> dict[str, Any]:
+        """The tuning the automatic choices (``rays_per_item=0``) follow on this device, as
+        ``refract devices`` reports it: ``source`` (the generic defaults, a database entry, the
+        device's cache file, or "measured" after ``tune``), the database entry's ``name`` and
+        ``results`` file, the two sizes measured and, per configuration family (method, form,
+        precision, layout), the choice with the seconds it was measured at."""
+        return _tuning_dict(self._e._tuning)
+
+    def tune(self, *, methods: Names | None = None, forms: Names | None = None,
+             precisions: Names | None = None, layouts: Names | None = None, rounds: int = 5,
+             cache_rays: int = 2**16, memory_rays: int = 2**22) -> dict[str, Any]:
+        """``refract tune`` on this Engine's device: measures the automatic choices for each
+        family of ``methods`` x ``forms`` x ``precisions`` x ``layouts`` (default: heckbert, both
+        forms, every tier the device runs, planar and packed) at ``cache_rays`` (in cache) and
+        ``memory_rays`` (from memory), ``rounds`` interleaved rounds each, keeps a choice only
+        where it beats the generic defaults, writes the device's cache file (later Engines on the
+        device follow it) and returns the tuning, as ``tuning`` gives it. Takes minutes."""
+        for name, value, low, high in (("rounds", rounds, 1, 1000),
+                                       ("cache_rays", cache_rays, 1, 2**30),
+                                       ("memory_rays", memory_rays, 1, 2**30)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
+                    low <= int(value) <= high):
+                raise ArgumentError(f"{name}={value!r}: a whole number from {low} to {high}")
+        if int(memory_rays) < int(cache_rays):
+            raise ArgumentError(f"memory_rays={memory_rays} is below cache_rays={cache_rays}")
+        return _tuning_dict(self._e._tune(
+            _names(methods, "methods"), _names(forms, "forms"), _names(precisions, "precisions"),
+            _names(layouts, "layouts"), int(rounds), int(cache_rays), int(memory_rays)))
 
     def trace(self, incident: npt.ArrayLike, normal: npt.ArrayLike, eta1: float | None = None,
               eta2: float | None = None, *, method: str = "heckbert", form: str = "stable",
@@ -379,17 +428,6 @@ class Engine:
                  precisions: Names | None = None, families: Names | None = None,
                  rays_per_batch: int = 256, seed: int = 20261213) -> list["AccuracyRow"]:
         """``refract.accuracy`` on this Engine's device."""
-        def names(value, what):
-            if value is None:
-                return []
-            if isinstance(value, str):
-                return [value]
-            value = list(value)
-            for v in value:
-                if not isinstance(v, str):
-                    raise ArgumentError(f"{what}: {v!r} is not a name")
-            return value
-
         # The real ranges, as the CLI's --rays-per-batch and --seed give them.
         for name, value, low, high, shown in (
                 ("rays_per_batch", rays_per_batch, 1, 2**24, "from 1 to 16777216 (2^24)"),
@@ -397,8 +435,8 @@ class Engine:
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
                     low <= int(value) <= high):
                 raise ArgumentError(f"{name}={value!r}: a whole number {shown}")
-        rows = self._e._accuracy(names(methods, "methods"), names(forms, "forms"),
-                                 names(precisions, "precisions"), names(families, "families"),
+        rows = self._e._accuracy(_names(methods, "methods"), _names(forms, "forms"),
+                                 _names(precisions, "precisions"), _names(families, "families"),
                                  int(rays_per_batch), int(seed))
         return [AccuracyRow(**row) for row in rows]
 

@@ -33,6 +33,7 @@
 #include "refract/materials.hpp"
 #include "refract/scene.hpp"
 #include "refract/scene_tracer.hpp"
+#include "refract/tuning.hpp"
 
 namespace py = pybind11;
 using namespace refract;
@@ -551,6 +552,51 @@ py::dict accuracy_row(const accuracy::Row& r) {
 }
 
 /// accuracy::run over the variants the lists select (empty: all), with the CLI's checks.
+/// A tuning for Python: (where it comes from, the tuning as the cache file holds it: JSON text,
+/// which Python parses).
+py::tuple tuning_for_python(PyEngine& e, const Tuning& t) {
+  return py::make_tuple(t.source, tuning_to_json(t, &e.engine->device()));
+}
+
+/// Engine.tune: the tuner over the families the names give (empty: TuneOptions' defaults), and
+/// the tuning it keeps.
+py::tuple run_tune(PyEngine& self, const std::vector<std::string>& methods,
+                   const std::vector<std::string>& forms,
+                   const std::vector<std::string>& precisions,
+                   const std::vector<std::string>& layouts, int rounds, std::size_t cache_rays,
+                   std::size_t memory_rays) {
+  TuneOptions o;
+  if (!methods.empty()) o.methods.clear();
+  for (const std::string& m : methods)
+    o.methods.push_back(trace_options(m, "stable", "float", 0).method);
+  if (!forms.empty()) o.forms.clear();
+  for (const std::string& f : forms)
+    o.forms.push_back(trace_options("heckbert", f, "float", 0).form);
+  if (!precisions.empty()) o.precisions.clear();
+  for (const std::string& q : precisions)
+    o.precisions.push_back(trace_options("heckbert", "stable", q, 0).precision);
+  if (!layouts.empty()) o.layouts.clear();
+  for (const std::string& l : layouts) {
+    const std::optional<Layout> layout = parse_layout(l);
+    if (!layout) {
+      std::string valid;
+      for (const LayoutInfo& row : layout_table)
+        valid += (valid.empty() ? "" : ", ") + std::string(row.name);
+      throw ArgumentError("layouts: '" + l + "' is no layout (the layouts are " + valid + ")");
+    }
+    o.layouts.push_back(*layout);
+  }
+  o.rounds = rounds;
+  o.cache_rays = cache_rays;
+  o.memory_rays = memory_rays;
+  const Tuning* t = nullptr;
+  {
+    py::gil_scoped_release unlocked;
+    t = &self.engine->tune(o);
+  }
+  return tuning_for_python(self, *t);
+}
+
 py::list run_accuracy(PyEngine& self, const std::vector<std::string>& methods,
                       const std::vector<std::string>& forms,
                       const std::vector<std::string>& precisions,
@@ -730,6 +776,17 @@ PYBIND11_MODULE(_refract, m) {
            py::arg("per_ray"), py::arg("method"), py::arg("form"), py::arg("precision"),
            py::arg("out"), py::arg("rays_per_item"))
       .def("_enqueue_device", &enqueue_device)
+      .def_property_readonly("_tuning",
+                             [](PyEngine& e) {
+                               const Tuning* t = nullptr;
+                               {
+                                 py::gil_scoped_release unlocked;
+                                 t = &e.engine->tuning();
+                               }
+                               return tuning_for_python(e, *t);
+                             })
+      .def("_tune", &run_tune, py::arg("methods"), py::arg("forms"), py::arg("precisions"),
+           py::arg("layouts"), py::arg("rounds"), py::arg("cache_rays"), py::arg("memory_rays"))
       .def("_accuracy", &run_accuracy, py::arg("methods"), py::arg("forms"), py::arg("precisions"),
            py::arg("families"), py::arg("rays_per_batch"), py::arg("seed"));
 
