@@ -309,17 +309,19 @@ def knobs(c):
 
 
 def tuning(manifest):
-    """Each machine's `refract tune --out-json` entry: the choice per family against the generic
-    defaults, with the untuned/tuned time ratio of the tuner's own confirming rounds."""
+    """Each machine's `refract tune --out-json` entries (one per platform): the choice per family
+    against the generic defaults, with the untuned/tuned time ratio of the tuner's own confirming
+    rounds."""
     out = []
-    for m in manifest["machines"]:
-        path = existing(m.get("tuning"), f"{m['name']}'s tuning")
-        if not path:
-            continue
+    for path in per_machine(manifest, "tuning", "tuning"):
         entry = read_json(path)
-        target = pocl_target({"device": entry.get("device", "")})
-        date = date_of({}, path)
-        out += [f"`{path}` (`{entry['name']}`: PoCL target `{target}`, {isa_of(target)}, {date}; "
+        device = entry.get("device", "")
+        if "Portable Computing Language" in device:
+            target = pocl_target({"device": device})
+            where = f"PoCL target `{target}`, {isa_of(target)}"
+        else:
+            where = f"platform {entry['platform_contains']}, device {entry['device_contains'][0]}"
+        out += [f"`{path}` (`{entry['name']}`: {where}, {date_of({}, path)}; "
                 f"{entry['sizes'][0]} and {entry['sizes'][1]} rays):", "",
                 "| family | tuned choice | untuned / tuned, in cache | from memory |",
                 "|---|---|---:|---:|"]
@@ -327,7 +329,7 @@ def tuning(manifest):
             family = f"{c['method']} {c['form']} {c['precision']} {c['layout']}"
             u, t = c["untuned_seconds"], c["tuned_seconds"]
             same = u == t
-            out.append(f"| {family} | {knobs(c)}{' (the generic default)' if same else ''} | "
+            out.append(f"| {family} | {knobs(c)}{' (generic)' if same else ''} | "
                        f"{u[0] / t[0]:.2f} | {u[1] / t[1]:.2f} |")
         out.append("")
     return "\n".join(out) if out else "No machine has a tuning run yet."
