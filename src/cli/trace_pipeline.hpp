@@ -93,7 +93,7 @@ struct TraceRequest {
   bool scene_flags = false;
   /// The spellings messages quote as the user wrote them ("--precision float32").
   struct AsGiven {
-    std::string precision, outputs, fresnel, layout;
+    std::string precision, outputs, fresnel;
   } as_given;
 };
 

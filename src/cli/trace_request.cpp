@@ -164,7 +164,7 @@ TraceRequest make_trace_request(const TraceArgs& args) {
   r.method = *parse_method(args.method);
   r.form = *parse_form(args.form);
   r.precision = *parse_precision_flag(args.precision);
-  r.as_given = {args.precision, args.outputs, args.fresnel, args.layout};
+  r.as_given = {args.precision, args.outputs, args.fresnel};
   if (args.has_incident) r.ray_files = TraceRequest::RayFiles{args.incident_file, args.normal_file};
   if (args.has_generate) r.generate = args.generate;
   r.seed = args.seed;
