@@ -39,11 +39,13 @@ def test_tune_writes_the_cache_file_a_new_engine_follows(tmp_path, monkeypatch):
     assert len(family) == 1 and all(s > 0 for s in family[0]["tuned_seconds"])
     again = refract.Engine().tuning
     assert again["source"] == f"cache {files[0]}" and again["choices"] == t["choices"]
-    # The automatic choices follow it and change no result.
+    # The automatic choices follow it and change no result: every output bit for bit.
     i, n = random_rays(5000)
     a = e.trace(i, n, 1.0, 1.5)
-    b = e.trace(i, n, 1.0, 1.5, rays_per_item=16)
-    np.testing.assert_array_equal(a["status"], b["status"])
+    for rays_per_item in (1, 4, 16):
+        b = e.trace(i, n, 1.0, 1.5, rays_per_item=rays_per_item)
+        for name in a:
+            np.testing.assert_array_equal(a[name], b[name], err_msg=name)
 
 
 @pytest.mark.parametrize("options, message", [
