@@ -129,8 +129,8 @@ def one_cluster(workers, task_threads, args, compare_path):
     if "POCL_CACHE_DIR" in os.environ:
         env["POCL_CACHE_DIR"] = os.environ["POCL_CACHE_DIR"]
     samples = {}
-    with distributed.LocalCluster(n_workers=workers, threads_per_worker=task_threads, processes=True,
-                                  dashboard_address=None, env=env,
+    with distributed.LocalCluster(n_workers=workers, threads_per_worker=task_threads,
+                                  processes=True, dashboard_address=None, env=env,
                                   memory_limit=None) as cluster, \
             distributed.Client(cluster) as client:
         compare = None
